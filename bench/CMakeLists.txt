@@ -1,0 +1,6 @@
+find_package(benchmark QUIET)
+foreach(sub dem fem compare)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
+    add_subdirectory(${sub})
+  endif()
+endforeach()
