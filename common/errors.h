@@ -8,10 +8,10 @@ namespace demfem {
 
 enum ExitStatus : int {
   exit_ok = 0,
-  exit_internal_error = 1,   // a bug: please report
-  exit_bad_input = 2,        // bad scene file or command line: the message names the key
-  exit_bad_file = 3,         // missing, unreadable or inconsistent input file (packing, areas)
-  exit_solver_failure = 4,   // a solver did not converge (FEM residual, static DEM solve)
+  exit_internal_error = 1,  // a bug: please report
+  exit_bad_input = 2,       // bad scene file or command line: the message names the key
+  exit_bad_file = 3,        // missing, unreadable or inconsistent input file (packing, areas)
+  exit_solver_failure = 4,  // a solver did not converge (FEM residual, static DEM solve)
 };
 
 // A bad value in the scene or on the command line. `key` is the key path ("material.nu").

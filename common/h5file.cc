@@ -47,9 +47,9 @@ void write_dataset(hid_t file, const std::string& path, const std::string& name,
     H5Sclose(space);
     fail(path, "cannot create dataset " + name);
   }
-  herr_t status = data.empty() ? 0
-                               : H5Dwrite(set, native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT,
-                                          data.data());
+  herr_t status = data.empty()
+                      ? 0
+                      : H5Dwrite(set, native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data());
   H5Dclose(set);
   H5Sclose(space);
   if (status < 0) fail(path, "cannot write dataset " + name);
@@ -68,9 +68,8 @@ std::vector<T> read_dataset(hid_t file, const std::string& path, const std::stri
     fail(path, "unreadable dataspace of " + name);
   }
   std::vector<T> data(static_cast<std::size_t>(count));
-  herr_t status = count == 0 ? 0
-                             : H5Dread(set, native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT,
-                                       data.data());
+  herr_t status =
+      count == 0 ? 0 : H5Dread(set, native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data());
   H5Dclose(set);
   if (status < 0) fail(path, "cannot read dataset " + name + " (corrupt or wrong type)");
   return data;
@@ -81,8 +80,7 @@ std::vector<T> read_dataset(hid_t file, const std::string& path, const std::stri
 File::File(const std::string& path, Mode mode) : path_(path) {
   switch (mode) {
     case Mode::read:
-      if (H5Fis_hdf5(path.c_str()) <= 0)
-        fail(path, "not a readable HDF5 file");
+      if (H5Fis_hdf5(path.c_str()) <= 0) fail(path, "not a readable HDF5 file");
       id_ = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
       break;
     case Mode::read_write:
@@ -207,8 +205,7 @@ std::vector<double> File::read_attribute_doubles(const std::string& object,
   return values;
 }
 
-std::string File::read_attribute_string(const std::string& object,
-                                        const std::string& name) const {
+std::string File::read_attribute_string(const std::string& object, const std::string& name) const {
   if (!has_attribute(object, name)) fail(path_, "missing attribute " + object + ":" + name);
   hid_t attr = H5Aopen_by_name(id_, object.c_str(), name.c_str(), H5P_DEFAULT, H5P_DEFAULT);
   hid_t type = H5Aget_type(attr);

@@ -1,5 +1,5 @@
 # The DEM library. Must not depend on deal.II or CGAL.
-add_library(demfem_dem STATIC packing.cc)
+add_library(demfem_dem STATIC packing.cc bonds.cc random_packing.cc)
 target_include_directories(demfem_dem PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_options(demfem_dem PRIVATE ${DEMFEM_WARNINGS})
 if(OpenMP_CXX_FOUND)

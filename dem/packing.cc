@@ -44,8 +44,7 @@ Packing staggered_packing(const Box& box, double diameter, double lattice_consta
   p.box = box;
   p.kind = "staggered";
   const Vec3 h{box.size.x / nx, box.size.y / ny, box.size.z / nz};
-  const std::size_t count =
-      std::size_t(nx + 1) * (ny + 1) * (nz + 1) + std::size_t(nx) * ny * nz;
+  const std::size_t count = std::size_t(nx + 1) * (ny + 1) * (nz + 1) + std::size_t(nx) * ny * nz;
   p.position.reserve(count);
   // Layer by layer in z (corner layer, then body-centre layer) keeps neighbours close in memory.
   for (int k = 0; k <= nz; ++k) {

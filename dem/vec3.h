@@ -13,11 +13,21 @@ struct Vec3 {
   double operator[](int k) const { return k == 0 ? x : (k == 1 ? y : z); }
 };
 
-inline Vec3 operator+(Vec3 a, Vec3 b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
-inline Vec3 operator-(Vec3 a, Vec3 b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
-inline Vec3 operator-(Vec3 a) { return {-a.x, -a.y, -a.z}; }
-inline Vec3 operator*(double s, Vec3 a) { return {s * a.x, s * a.y, s * a.z}; }
-inline Vec3 operator*(Vec3 a, double s) { return {s * a.x, s * a.y, s * a.z}; }
+inline Vec3 operator+(Vec3 a, Vec3 b) {
+  return {a.x + b.x, a.y + b.y, a.z + b.z};
+}
+inline Vec3 operator-(Vec3 a, Vec3 b) {
+  return {a.x - b.x, a.y - b.y, a.z - b.z};
+}
+inline Vec3 operator-(Vec3 a) {
+  return {-a.x, -a.y, -a.z};
+}
+inline Vec3 operator*(double s, Vec3 a) {
+  return {s * a.x, s * a.y, s * a.z};
+}
+inline Vec3 operator*(Vec3 a, double s) {
+  return {s * a.x, s * a.y, s * a.z};
+}
 inline Vec3& operator+=(Vec3& a, Vec3 b) {
   a.x += b.x;
   a.y += b.y;
@@ -30,11 +40,15 @@ inline Vec3& operator-=(Vec3& a, Vec3 b) {
   a.z -= b.z;
   return a;
 }
-inline double dot(Vec3 a, Vec3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+inline double dot(Vec3 a, Vec3 b) {
+  return a.x * b.x + a.y * b.y + a.z * b.z;
+}
 inline Vec3 cross(Vec3 a, Vec3 b) {
   return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
 }
-inline double norm(Vec3 a) { return std::sqrt(dot(a, a)); }
+inline double norm(Vec3 a) {
+  return std::sqrt(dot(a, a));
+}
 
 // Symmetric 3x3 tensor stored as xx, yy, zz, yz, xz, xy (Voigt order).
 struct SymTensor {
@@ -63,8 +77,12 @@ inline Vec3 operator*(const SymTensor& s, Vec3 v) {
 }
 // sym(a ⊗ b) = (a bᵀ + b aᵀ) / 2
 inline SymTensor symmetric_outer(Vec3 a, Vec3 b) {
-  return {a.x * b.x, a.y * b.y, a.z * b.z, 0.5 * (a.y * b.z + a.z * b.y),
-          0.5 * (a.x * b.z + a.z * b.x), 0.5 * (a.x * b.y + a.y * b.x)};
+  return {a.x * b.x,
+          a.y * b.y,
+          a.z * b.z,
+          0.5 * (a.y * b.z + a.z * b.y),
+          0.5 * (a.x * b.z + a.z * b.x),
+          0.5 * (a.x * b.y + a.y * b.x)};
 }
 
 }  // namespace demfem

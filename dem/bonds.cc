@@ -1,0 +1,95 @@
+#include "dem/bonds.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+namespace demfem::dem {
+
+BondList find_bonds(const Packing& packing, double gap_tolerance) {
+  const std::size_t n = packing.size();
+  BondList bonds;
+  if (n == 0) return bonds;
+  const double r_max = *std::max_element(packing.radius.begin(), packing.radius.end());
+  // Any bonded pair is closer than 2 r_max (1 + tol): that is the cell size.
+  const double reach = 2.0 * r_max * (1.0 + std::max(0.0, gap_tolerance));
+  Vec3 lo = packing.position[0], hi = packing.position[0];
+  for (const Vec3& p : packing.position)
+    for (int k = 0; k < 3; ++k) {
+      lo[k] = std::min(lo[k], p[k]);
+      hi[k] = std::max(hi[k], p[k]);
+    }
+  int cells[3];
+  for (int k = 0; k < 3; ++k)
+    cells[k] = std::max(1, std::min(1 << 10, int(std::floor((hi[k] - lo[k]) / reach)) + 1));
+  auto cell_of = [&](const Vec3& p, int k) {
+    return std::min(cells[k] - 1, int((p[k] - lo[k]) / reach));
+  };
+  // Counting sort of spheres into cells (no per-cell vectors).
+  const std::size_t cell_count = std::size_t(cells[0]) * cells[1] * cells[2];
+  std::vector<std::int32_t> start(cell_count + 1, 0), sorted(n);
+  std::vector<std::int32_t> cell_index(n);
+  for (std::size_t s = 0; s < n; ++s) {
+    const Vec3& p = packing.position[s];
+    cell_index[s] = std::int32_t(
+        (std::size_t(cell_of(p, 2)) * cells[1] + cell_of(p, 1)) * cells[0] + cell_of(p, 0));
+    ++start[cell_index[s] + 1];
+  }
+  std::partial_sum(start.begin(), start.end(), start.begin());
+  std::vector<std::int32_t> fill(start.begin(), start.end() - 1);
+  for (std::size_t s = 0; s < n; ++s) sorted[fill[cell_index[s]]++] = std::int32_t(s);
+
+  std::vector<std::pair<std::int32_t, std::int32_t>> pairs;
+  std::vector<double> lengths;
+  for (std::size_t a = 0; a < n; ++a) {
+    const Vec3& pa = packing.position[a];
+    const int ca[3] = {cell_of(pa, 0), cell_of(pa, 1), cell_of(pa, 2)};
+    for (int dz = -1; dz <= 1; ++dz) {
+      const int cz = ca[2] + dz;
+      if (cz < 0 || cz >= cells[2]) continue;
+      for (int dy = -1; dy <= 1; ++dy) {
+        const int cy = ca[1] + dy;
+        if (cy < 0 || cy >= cells[1]) continue;
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int cx = ca[0] + dx;
+          if (cx < 0 || cx >= cells[0]) continue;
+          const std::size_t c = (std::size_t(cz) * cells[1] + cy) * cells[0] + cx;
+          for (std::int32_t q = start[c]; q < start[c + 1]; ++q) {
+            const std::int32_t b = sorted[q];
+            if (std::size_t(b) <= a) continue;
+            const double length = norm(packing.position[b] - pa);
+            const double rsum = packing.radius[a] + packing.radius[b];
+            if (length - rsum <= gap_tolerance * 0.5 * rsum) {
+              pairs.emplace_back(std::int32_t(a), b);
+              lengths.push_back(length);
+            }
+          }
+        }
+      }
+    }
+  }
+  std::vector<std::size_t> order(pairs.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(),
+            [&](std::size_t x, std::size_t y) { return pairs[x] < pairs[y]; });
+  bonds.i.reserve(order.size());
+  for (std::size_t o : order) {
+    const auto [a, b] = pairs[o];
+    bonds.i.push_back(a);
+    bonds.j.push_back(b);
+    bonds.initial_length.push_back(lengths[o]);
+    bonds.initial_overlap.push_back(packing.radius[a] + packing.radius[b] - lengths[o]);
+  }
+  return bonds;
+}
+
+std::vector<int> coordination(const BondList& bonds, std::size_t sphere_count) {
+  std::vector<int> count(sphere_count, 0);
+  for (std::size_t b = 0; b < bonds.size(); ++b) {
+    ++count[bonds.i[b]];
+    ++count[bonds.j[b]];
+  }
+  return count;
+}
+
+}  // namespace demfem::dem
