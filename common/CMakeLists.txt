@@ -1,5 +1,5 @@
 # General utilities shared by every stage: scene parsing, errors, atomic output, HDF5 helpers.
-add_library(demfem_common STATIC scene.cc atomic_file.cc)
+add_library(demfem_common STATIC scene.cc atomic_file.cc json_reader.cc)
 target_include_directories(demfem_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(demfem_common PUBLIC nlohmann_json::nlohmann_json)
 target_compile_options(demfem_common PRIVATE ${DEMFEM_WARNINGS})

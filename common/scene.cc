@@ -1,1 +1,214 @@
-// placeholder, replaced below
+#include "common/scene.h"
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "common/errors.h"
+#include "common/json_reader.h"
+
+namespace demfem {
+
+Scene read_scene(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw FileError(path + ": cannot open scene file");
+  std::stringstream text;
+  text << in.rdbuf();
+  nlohmann::json json;
+  try {
+    json = nlohmann::json::parse(text.str());
+  } catch (const nlohmann::json::parse_error& e) {
+    // e.what() carries the byte offset; keep it on one line.
+    std::string what = e.what();
+    for (char& c : what)
+      if (c == '\n') c = ' ';
+    throw InputError("", path + ": malformed JSON: " + what);
+  }
+  return parse_scene(json, path);
+}
+
+Scene parse_scene(const nlohmann::json& json, const std::string& source_path) {
+  Scene s;
+  s.source_path = source_path;
+  s.json = json;
+  JsonReader root(json, "");
+  s.name = root.text("name", std::filesystem::path(source_path).stem().string());
+  root.text("description", "");
+
+  auto positive = [](JsonReader& r, const std::string& key, double v) {
+    JsonReader::require(v > 0, r.key_path(key), "must be > 0, got " + format_value(v));
+  };
+
+  {
+    JsonReader r = root.child("specimen");
+    const auto size = r.numbers("size", 3);
+    for (int k = 0; k < 3; ++k) {
+      JsonReader::require(size[k] > 0, r.key_path("size"),
+                          "every side must be > 0, got " + format_value(size[k]));
+      s.specimen.size[k] = size[k];
+    }
+    r.finish();
+  }
+  const double shortest = std::min({s.specimen.size[0], s.specimen.size[1], s.specimen.size[2]});
+
+  {
+    JsonReader r = root.child("packing");
+    auto& p = s.packing;
+    p.kind = r.choice("kind", {"cartesian", "staggered", "random", "file"}, "");
+    if (p.kind == "file") {
+      p.file = r.required_text("file");
+      if (!p.file.empty() && std::filesystem::path(p.file).is_relative())
+        p.file = (std::filesystem::path(source_path).parent_path() / p.file).string();
+    } else {
+      p.diameter = r.required_number("diameter");
+      positive(r, "diameter", p.diameter);
+      JsonReader::require(p.diameter <= shortest, r.key_path("diameter"),
+                          "sphere of " + format_value(p.diameter) +
+                              " m is larger than the box's shortest side " +
+                              format_value(shortest) + " m");
+    }
+    p.spacing = r.number("spacing", p.diameter);
+    if (p.kind == "cartesian" || p.kind == "staggered") {
+      positive(r, "spacing", p.spacing);
+      for (int k = 0; k < 3; ++k) {
+        const double ratio = s.specimen.size[k] / p.spacing;
+        JsonReader::require(
+            std::abs(ratio - std::round(ratio)) < 1e-9 * ratio && ratio >= 1, r.key_path("spacing"),
+            format_value(p.spacing) + " m does not divide specimen.size[" + std::to_string(k) +
+                "] = " + format_value(s.specimen.size[k]) + " m into whole lattice intervals");
+      }
+    }
+    p.bond_tolerance = r.number("bond_tolerance", p.kind == "random" ? 0.05 : 1e-6);
+    JsonReader::require(p.bond_tolerance > -1 && p.bond_tolerance < 1, r.key_path("bond_tolerance"),
+                        "must be in (-1, 1), got " + format_value(p.bond_tolerance));
+    p.distribution = r.choice("distribution", {"uniform", "lognormal", "discrete"}, "uniform");
+    p.spread = r.number("spread", 0.25);
+    JsonReader::require(p.spread >= 0 && p.spread < 1, r.key_path("spread"),
+                        "must be in [0, 1), got " + format_value(p.spread));
+    p.porosity = r.number("porosity", 0.36);
+    JsonReader::require(p.porosity > 0 && p.porosity < 1, r.key_path("porosity"),
+                        "must be in (0, 1), got " + format_value(p.porosity));
+    const long seed = r.integer("seed", 1);
+    JsonReader::require(seed >= 0, r.key_path("seed"), "must be >= 0, got " + std::to_string(seed));
+    p.seed = static_cast<unsigned long long>(seed);
+    if (r.has("discrete")) {
+      const auto& list = r.raw("discrete");
+      JsonReader::require(list.is_array() && !list.empty(), r.key_path("discrete"),
+                          "expected [[diameter, fraction], ...], got " + list.dump());
+      for (const auto& item : list) {
+        JsonReader::require(item.is_array() && item.size() == 2 && item[0].is_number() &&
+                                item[1].is_number() && item[0].get<double>() > 0 &&
+                                item[1].get<double>() > 0,
+                            r.key_path("discrete"),
+                            "each entry must be [diameter > 0, fraction > 0], got " + item.dump());
+        p.discrete.emplace_back(item[0].get<double>(), item[1].get<double>());
+      }
+    }
+    r.finish();
+  }
+
+  {
+    JsonReader r = root.child("material");
+    auto& m = s.material;
+    m.E = r.required_number("E");
+    positive(r, "E", m.E);
+    m.nu = r.required_number("nu");
+    m.density = r.number("density", 2500);
+    positive(r, "density", m.density);
+    r.finish();
+  }
+
+  {
+    JsonReader r = root.child("dem");
+    auto& d = s.dem;
+    d.enabled = r.boolean("enabled", true);
+    d.law = r.choice("law", {"standard", "improved"}, "improved");
+    d.poisson_term = r.boolean("poisson_term", d.law == "improved");
+    d.shear_term = r.boolean("shear_term", d.law == "improved");
+    d.area_model = r.choice("area_model", {"alpha", "min_radius", "mean_radius", "exact"}, "alpha");
+    {
+      JsonReader a = r.child("alpha");
+      d.alpha_initial_radius = a.choice("initial_radius", {"mean", "min"}, "mean");
+      d.alpha_outside_table = a.choice("outside_table", {"clamp", "extrapolate"}, "clamp");
+      d.alpha_boundary = a.choice("boundary", {"mirror", "literal"}, "mirror");
+      d.alpha_combine = a.choice("combine", {"mean", "min", "harmonic"}, "mean");
+      a.finish();
+    }
+    d.face_tolerance = r.number("face_tolerance", 0.05);
+    JsonReader::require(d.face_tolerance >= 0 && d.face_tolerance < 1, r.key_path("face_tolerance"),
+                        "must be in [0, 1), got " + format_value(d.face_tolerance));
+    d.area_file = r.text("area_file", "");
+    if (!d.area_file.empty() && std::filesystem::path(d.area_file).is_relative())
+      d.area_file = (std::filesystem::path(source_path).parent_path() / d.area_file).string();
+    d.rotations = r.boolean("rotations", false);
+    d.solver = r.choice("solver", {"explicit"}, "explicit");
+    d.mass = r.choice("mass", {"sphere", "representative"}, "sphere");
+    d.mass_scaling = r.number("mass_scaling", 1.0);
+    positive(r, "mass_scaling", d.mass_scaling);
+    d.time_step_factor = r.number("time_step_factor", 0.4);
+    positive(r, "time_step_factor", d.time_step_factor);
+    d.damping_ratio = r.number("damping_ratio", 1.0);
+    JsonReader::require(d.damping_ratio >= 0, r.key_path("damping_ratio"),
+                        "must be >= 0, got " + format_value(d.damping_ratio));
+    d.ramp_periods = r.number("ramp_periods", 1.0);
+    positive(r, "ramp_periods", d.ramp_periods);
+    d.tolerance = r.number("tolerance", 1e-6);
+    positive(r, "tolerance", d.tolerance);
+    d.max_steps = r.integer("max_steps", 200000);
+    JsonReader::require(d.max_steps > 0, r.key_path("max_steps"),
+                        "must be > 0, got " + std::to_string(d.max_steps));
+    d.stability_study = r.boolean("stability_study", false);
+    r.finish();
+  }
+  // ν: the continuum needs −1 < ν < 0.5; beyond is only for the stability study.
+  {
+    const double nu = s.material.nu;
+    if (s.dem.stability_study)
+      JsonReader::require(nu > -1 && nu < 1, "material.nu",
+                          "must be in (-1, 1) even in a stability study, got " + format_value(nu));
+    else
+      JsonReader::require(nu > -1 && nu < 0.5, "material.nu",
+                          "must be in (-1, 0.5), got " + format_value(nu) +
+                              " (set dem.stability_study = true to study nu >= 0.5)");
+  }
+
+  {
+    JsonReader r = root.child("load");
+    s.load.kind = r.choice("kind", {"ucs"}, "ucs");
+    s.load.platens = r.choice("platens", {"frictionless", "bonded"}, "frictionless");
+    s.load.strain = r.number("strain", 1e-4);
+    JsonReader::require(s.load.strain > 0 && s.load.strain < 1, r.key_path("strain"),
+                        "must be in (0, 1), got " + format_value(s.load.strain));
+    r.finish();
+  }
+  {
+    JsonReader r = root.child("measure");
+    s.measure.bond_inclination_min_deg = r.number("bond_inclination_min_deg", 10.0);
+    JsonReader::require(
+        s.measure.bond_inclination_min_deg >= 0 && s.measure.bond_inclination_min_deg < 45,
+        r.key_path("bond_inclination_min_deg"),
+        "must be in [0, 45), got " + format_value(s.measure.bond_inclination_min_deg));
+    s.measure.interior_layers = r.number("interior_layers", 2.0);
+    JsonReader::require(s.measure.interior_layers >= 0, r.key_path("interior_layers"),
+                        "must be >= 0, got " + format_value(s.measure.interior_layers));
+    r.finish();
+  }
+  if (root.has("fem")) {
+    s.fem = root.raw("fem");
+    if (!s.fem.is_object()) throw InputError("fem", "expected an object, got " + s.fem.dump());
+    s.fem_enabled = !s.fem.contains("enabled") ||
+                    (s.fem["enabled"].is_boolean() && s.fem["enabled"].get<bool>());
+  } else {
+    root.raw("fem");
+    s.fem = nlohmann::json::object();
+  }
+  {
+    JsonReader r = root.child("output");
+    s.output.fields = r.boolean("fields", true);
+    r.finish();
+  }
+  root.finish();
+  return s;
+}
+
+}  // namespace demfem

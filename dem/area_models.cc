@@ -1,0 +1,193 @@
+#include "dem/area_models.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <numeric>
+#include <stdexcept>
+
+namespace demfem::dem {
+namespace {
+
+constexpr double pi = 3.14159265358979323846;
+
+struct TableRow {
+  double faces, alpha;
+};
+// Table 1 of the paper.
+constexpr std::array<TableRow, 5> alpha_table{
+    {{4, 3.30797}, {6, 1.90986}, {8, 1.65399}, {12, 1.32503}, {20, 1.20657}}};
+
+double interpolate(const TableRow& a, const TableRow& b, double n) {
+  return a.alpha + (b.alpha - a.alpha) * (n - a.faces) / (b.faces - a.faces);
+}
+
+// Which box faces a sphere centre lies on: bit 2k for the low face of axis k, 2k+1 for the high.
+int faces_touched(const Vec3& p, double radius, const Box& box, double tolerance) {
+  int mask = 0;
+  for (int k = 0; k < 3; ++k) {
+    if (p[k] <= tolerance * radius) mask |= 1 << (2 * k);
+    if (p[k] >= box.size[k] - tolerance * radius) mask |= 1 << (2 * k + 1);
+  }
+  return mask;
+}
+
+// Axes whose box face the sphere lies on (a sphere can only lie on one face per axis unless
+// the box is thinner than the tolerance).
+std::array<bool, 3> mirror_axes(int face_mask) {
+  return {(face_mask & 3) != 0, (face_mask & 12) != 0, (face_mask & 48) != 0};
+}
+
+}  // namespace
+
+double alpha_for_face_count(double n, AlphaOutsideTable outside) {
+  const auto& first = alpha_table.front();
+  const auto& last = alpha_table.back();
+  if (n <= first.faces) {
+    return outside == AlphaOutsideTable::clamp ? first.alpha
+                                               : interpolate(alpha_table[0], alpha_table[1], n);
+  }
+  if (n >= last.faces) {
+    return outside == AlphaOutsideTable::clamp ? last.alpha
+                                               : interpolate(alpha_table[3], alpha_table[4], n);
+  }
+  for (std::size_t k = 0; k + 1 < alpha_table.size(); ++k)
+    if (n <= alpha_table[k + 1].faces) return interpolate(alpha_table[k], alpha_table[k + 1], n);
+  return last.alpha;
+}
+
+// Eq. 24
+double effective_radius(double radius, const std::vector<double>& overlaps) {
+  if (overlaps.empty()) return radius;
+  double sum = 0;
+  for (double g : overlaps) sum += radius - 0.5 * g;
+  return sum / overlaps.size();
+}
+
+// Eq. 23
+double corrected_area(double alpha, double effective_radius, double area, double total_area) {
+  return alpha * 4.0 * pi * effective_radius * effective_radius * area / total_area;
+}
+
+double initial_bond_area(double r1, double r2, InitialRadius which) {
+  const double r = which == InitialRadius::min ? std::min(r1, r2) : 0.5 * (r1 + r2);
+  return pi * r * r;
+}
+
+double combine_end_areas(double a1, double a2, AreaCombine how) {
+  switch (how) {
+    case AreaCombine::mean:
+      return 0.5 * (a1 + a2);
+    case AreaCombine::min:
+      return std::min(a1, a2);
+    case AreaCombine::harmonic:
+      return 2.0 * a1 * a2 / (a1 + a2);
+  }
+  return 0.5 * (a1 + a2);
+}
+
+std::vector<double> alpha_end_areas(const Packing& packing, const BondList& bonds,
+                                    const AreaOptions& options) {
+  const std::size_t n = packing.size();
+  // Bonds of each sphere (CSR), with the direction from the sphere to its neighbour.
+  std::vector<std::size_t> start(n + 1, 0);
+  for (std::size_t b = 0; b < bonds.size(); ++b) {
+    ++start[bonds.i[b] + 1];
+    ++start[bonds.j[b] + 1];
+  }
+  std::partial_sum(start.begin(), start.end(), start.begin());
+  std::vector<std::size_t> fill(start.begin(), start.end() - 1), entry(start.back());
+  for (std::size_t b = 0; b < bonds.size(); ++b) {
+    entry[fill[bonds.i[b]]++] = 2 * b;
+    entry[fill[bonds.j[b]]++] = 2 * b + 1;
+  }
+
+  std::vector<double> end_area(2 * bonds.size(), 0.0);
+  std::vector<double> overlaps;
+  for (std::size_t s = 0; s < n; ++s) {
+    const double R = packing.radius[s];
+    const int mask =
+        options.boundary == AlphaBoundary::mirror
+            ? faces_touched(packing.position[s], R, packing.box, options.face_tolerance)
+            : 0;
+    const auto mirrored = mirror_axes(mask);
+    // With the mirror treatment a skin sphere's cell is completed by reflecting its bonds across
+    // the faces it lies on: a bond that is not in a face plane gains an image per such face, and
+    // a bond lying in the plane keeps only its half (quarter at an edge) of the closed cell's face.
+    double virtual_count = 0, total_area = 0, radius_sum = 0;
+    for (std::size_t e = start[s]; e < start[s + 1]; ++e) {
+      const std::size_t b = entry[e] / 2;
+      const int other = entry[e] % 2 == 0 ? bonds.j[b] : bonds.i[b];
+      const Vec3 d = packing.position[other] - packing.position[s];
+      int images = 1;
+      for (int k = 0; k < 3; ++k)
+        if (mirrored[k] && std::abs(d[k]) > options.face_tolerance * R) images *= 2;
+      const double a0 = initial_bond_area(R, packing.radius[other], options.initial_radius);
+      virtual_count += images;
+      total_area += images * a0;
+      radius_sum += images * (R - 0.5 * bonds.initial_overlap[b]);
+    }
+    if (virtual_count == 0) continue;
+    const double r_star = radius_sum / virtual_count;  // Eq. 24 over the completed cell
+    const double alpha = alpha_for_face_count(virtual_count, options.outside_table);
+    for (std::size_t e = start[s]; e < start[s + 1]; ++e) {
+      const std::size_t b = entry[e] / 2;
+      const int other = entry[e] % 2 == 0 ? bonds.j[b] : bonds.i[b];
+      const Vec3 d = packing.position[other] - packing.position[s];
+      double share = 1.0;
+      for (int k = 0; k < 3; ++k)
+        if (mirrored[k] && std::abs(d[k]) <= options.face_tolerance * R) share *= 0.5;
+      const double a0 = initial_bond_area(R, packing.radius[other], options.initial_radius);
+      end_area[entry[e]] = share * corrected_area(alpha, r_star, a0, total_area);
+    }
+  }
+  return end_area;
+}
+
+std::vector<double> bond_areas(const Packing& packing, const BondList& bonds,
+                               const AreaOptions& options) {
+  std::vector<double> area(bonds.size());
+  switch (options.model) {
+    case AreaModel::min_radius:
+    case AreaModel::mean_radius: {
+      const auto which =
+          options.model == AreaModel::min_radius ? InitialRadius::min : InitialRadius::mean;
+      for (std::size_t b = 0; b < bonds.size(); ++b)
+        area[b] = initial_bond_area(packing.radius[bonds.i[b]], packing.radius[bonds.j[b]], which);
+      return area;
+    }
+    case AreaModel::alpha: {
+      const std::vector<double> ends = alpha_end_areas(packing, bonds, options);
+      for (std::size_t b = 0; b < bonds.size(); ++b)
+        area[b] = combine_end_areas(ends[2 * b], ends[2 * b + 1], options.combine);
+      return area;
+    }
+    case AreaModel::exact:
+      throw std::invalid_argument("exact areas are read from a power-diagram file");
+  }
+  return area;
+}
+
+AreaModel parse_area_model(const std::string& name) {
+  if (name == "alpha") return AreaModel::alpha;
+  if (name == "min_radius") return AreaModel::min_radius;
+  if (name == "mean_radius") return AreaModel::mean_radius;
+  if (name == "exact") return AreaModel::exact;
+  throw std::invalid_argument(name);
+}
+
+const char* to_string(AreaModel m) {
+  switch (m) {
+    case AreaModel::alpha:
+      return "alpha";
+    case AreaModel::min_radius:
+      return "min_radius";
+    case AreaModel::mean_radius:
+      return "mean_radius";
+    case AreaModel::exact:
+      return "exact";
+  }
+  return "?";
+}
+
+}  // namespace demfem::dem

@@ -1,0 +1,244 @@
+#include "dem/explicit_solver.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "dem/contact_law.h"
+
+namespace demfem::dem {
+
+DemState initial_state(const UcsModel& model) {
+  DemState s;
+  const std::size_t ns = model.spheres(), nb = model.bonds.size();
+  s.u.assign(ns, {});
+  s.v.assign(ns, {});
+  s.force.assign(ns, {});
+  if (model.options.law.rotations) {
+    s.omega.assign(ns, {});
+    s.moment.assign(ns, {});
+  }
+  s.stress.assign(ns, {});
+  s.shear_displacement.assign(nb, {});
+  s.previous_spring.assign(nb, {});
+  s.normal_force.assign(nb, 0.0);
+  s.tangential_force.assign(nb, {});
+  return s;
+}
+
+void evaluate_bond_forces(const UcsModel& model, DemState& state, double dt) {
+  const std::size_t ns = model.spheres(), nb = model.bonds.size();
+  const bool poisson = model.options.law.poisson_term;
+  const bool shear = model.options.law.shear_term;
+  const bool rotations = model.options.law.rotations;
+  const double nu = model.material.nu;
+  std::vector<SymTensor> stress_sum(ns);  // Σ l ⊗ F of this evaluation
+  std::fill(state.force.begin(), state.force.end(), Vec3{});
+  if (rotations) std::fill(state.moment.begin(), state.moment.end(), Vec3{});
+  const auto* bi = model.bonds.i.data();
+  const auto* bj = model.bonds.j.data();
+  for (std::size_t b = 0; b < nb; ++b) {
+    const int i = bi[b], j = bj[b];
+    const Vec3 d = model.offset0[b] + state.u[j] - state.u[i];
+    const double length = norm(d);
+    const Vec3 n = (1.0 / length) * d;
+    const double li = model.branch_i[b], lj = model.branch_j[b];
+    const SymTensor bond_stress = 0.5 * (state.stress[i] + state.stress[j]);
+
+    const double indentation = model.bonds.initial_length[b] - length;
+    const double fn = normal_force(
+        model.kn[b], indentation, poisson ? poisson_force(model.area[b], nu, bond_stress, n) : 0.0);
+
+    // Relative velocity of the contact point (j relative to i).
+    Vec3 dv = state.v[j] - state.v[i];
+    if (rotations) dv += cross(state.omega[j], -lj * n) - cross(state.omega[i], li * n);
+    Vec3 dt_shear = state.shear_displacement[b];
+    dt_shear -= dot(dt_shear, n) * n;  // keep δ_t in the rotating tangent plane
+    dt_shear += dt * (dv - dot(dv, n) * n);
+    state.shear_displacement[b] = dt_shear;
+    const Vec3 spring = model.kt[b] * dt_shear;
+    Vec3 ft = spring;
+    if (shear) {
+      Vec3 previous = state.previous_spring[b];
+      previous -= dot(previous, n) * n;
+      ft = shear_force(spring, model.area[b], tangential_traction(bond_stress, n), previous);
+    }
+    state.previous_spring[b] = spring;
+    state.normal_force[b] = fn;
+    state.tangential_force[b] = ft;
+
+    const Vec3 f_on_i = ft - fn * n;
+    state.force[i] += f_on_i;
+    state.force[j] -= f_on_i;
+    // l_i = li n, l_j = −lj n and F_j = −F_i: both contributions are n ⊗ F_i scaled.
+    const SymTensor nf = stress_contribution(n, f_on_i);
+    stress_sum[i] += li * nf;
+    stress_sum[j] += lj * nf;
+    if (rotations) {
+      const Vec3 nxt = cross(n, ft);
+      state.moment[i] += li * nxt;
+      state.moment[j] += lj * nxt;
+    }
+  }
+  for (std::size_t s = 0; s < ns; ++s)
+    state.stress[s] = model.volume[s] > 0 ? (1.0 / model.volume[s]) * stress_sum[s] : SymTensor{};
+}
+
+double critical_time_step(const UcsModel& model) {
+  const std::size_t ns = model.spheres();
+  std::vector<double> translational(ns, 0.0), rotational(ns, 0.0);
+  for (std::size_t b = 0; b < model.bonds.size(); ++b) {
+    const int i = model.bonds.i[b], j = model.bonds.j[b];
+    const double k = std::max(model.kn[b], model.kt[b]);
+    translational[i] += k;
+    translational[j] += k;
+    rotational[i] += model.kt[b] * model.branch_i[b] * model.branch_i[b];
+    rotational[j] += model.kt[b] * model.branch_j[b] * model.branch_j[b];
+  }
+  double omega2 = 0;
+  for (std::size_t s = 0; s < ns; ++s) {
+    omega2 = std::max(omega2, 2.0 * translational[s] / model.mass[s]);
+    // Rotation rows also couple to the translations of both ends: bound them by twice the
+    // rotation-only row sum.
+    if (model.options.law.rotations)
+      omega2 = std::max(omega2, 4.0 * rotational[s] / model.inertia[s]);
+  }
+  return omega2 > 0 ? 2.0 / std::sqrt(omega2) : 0.0;
+}
+
+double fundamental_omega(const UcsModel& model) {
+  double total_mass = 0;
+  for (double m : model.mass) total_mass += m;
+  const double rho = total_mass / model.packing.box.volume();
+  const Vec3 L = model.packing.box.size;
+  const double longest = std::max({L.x, L.y, L.z});
+  constexpr double pi = 3.14159265358979323846;
+  return pi * std::sqrt(model.material.E / rho) / longest;
+}
+
+namespace {
+
+// Quintic smoothstep: C2 ramp from 0 to 1, so the platens start and stop without a jerk.
+double ramp(double t, double duration) {
+  if (t >= duration) return 1.0;
+  if (t <= 0) return 0.0;
+  const double x = t / duration;
+  return x * x * x * (10.0 + x * (-15.0 + 6.0 * x));
+}
+
+}  // namespace
+
+ExplicitResult run_ucs_explicit(const UcsModel& model, const ExplicitOptions& options,
+                                const ProgressCallback& progress) {
+  const auto start = std::chrono::steady_clock::now();
+  ExplicitResult r;
+  r.state = initial_state(model);
+  DemState& s = r.state;
+  const std::size_t ns = model.spheres();
+  const bool rotations = model.options.law.rotations;
+  const bool bonded = model.options.platens == Platens::bonded;
+
+  r.critical_time_step = critical_time_step(model);
+  r.time_step = options.time_step_factor * r.critical_time_step;
+  r.fundamental_omega = fundamental_omega(model);
+  r.damping = 2.0 * options.damping_ratio * r.fundamental_omega;
+  r.ramp_time = options.ramp_periods * 2.0 * 3.14159265358979323846 / r.fundamental_omega;
+  const double dt = r.time_step, c = r.damping;
+  const double keep = (1.0 - 0.5 * c * dt) / (1.0 + 0.5 * c * dt);
+  const double gain = dt / (1.0 + 0.5 * c * dt);
+  const Vec3 L = model.packing.box.size;
+  const double platen_travel = 0.5 * options.strain * L.z;  // each platen moves half the shortening
+  const double blowup_limit =
+      options.blowup_factor * std::max(options.strain, 1e-12) * std::max({L.x, L.y, L.z});
+
+  std::vector<double> inv_mass(ns), inv_inertia(ns);
+  for (std::size_t i = 0; i < ns; ++i) {
+    inv_mass[i] = 1.0 / model.mass[i];
+    inv_inertia[i] = 1.0 / model.inertia[i];
+  }
+  double previous_ratio = -1;
+  long previous_check = 0;
+  long step = 0;
+  for (; step < options.max_steps; ++step) {
+    evaluate_bond_forces(model, s, dt);
+    const double t = step * dt;
+    const double platen_velocity =
+        platen_travel * (ramp(t + dt, r.ramp_time) - ramp(t, r.ramp_time)) / dt;
+    for (std::size_t i = 0; i < ns; ++i) {
+      Vec3& v = s.v[i];
+      v = keep * v + (gain * inv_mass[i]) * s.force[i];
+      if (model.platen[i] != 0) {
+        v.z = -model.platen[i] * platen_velocity;  // top (+1) moves down, bottom up
+        if (bonded) v.x = v.y = 0.0;
+      }
+      s.u[i] += dt * v;
+    }
+    if (rotations)
+      for (std::size_t i = 0; i < ns; ++i) {
+        s.omega[i] = keep * s.omega[i] + (gain * inv_inertia[i]) * s.moment[i];
+      }
+
+    if ((step + 1) % options.check_interval != 0) continue;
+    // Blow-up: non-finite values or displacements far beyond anything the load can cause.
+    double umax = 0;
+    bool finite = true;
+    for (std::size_t i = 0; i < ns; ++i) {
+      const double a = std::abs(s.u[i].x) + std::abs(s.u[i].y) + std::abs(s.u[i].z);
+      if (!std::isfinite(a)) finite = false;
+      umax = std::max(umax, a);
+    }
+    if (!finite || umax > blowup_limit) {
+      r.stable = false;
+      r.unstable_step = step + 1;
+      r.instability = !finite ? "non-finite displacement"
+                              : "displacement grew beyond " +
+                                    std::to_string(options.blowup_factor) + " x the imposed one";
+      break;
+    }
+    // Unbalanced force ratio: mean free resultant over mean bond force.
+    double unbalanced = 0, bond_force = 0;
+    long free_count = 0;
+    for (std::size_t i = 0; i < ns; ++i) {
+      Vec3 f = s.force[i];
+      if (model.platen[i] != 0) {
+        f.z = 0;
+        if (bonded) f.x = f.y = 0;
+      }
+      unbalanced += norm(f);
+      ++free_count;
+    }
+    for (std::size_t b = 0; b < model.bonds.size(); ++b)
+      bond_force += std::sqrt(s.normal_force[b] * s.normal_force[b] +
+                              dot(s.tangential_force[b], s.tangential_force[b]));
+    r.unbalanced_ratio = bond_force > 0
+                             ? (unbalanced / free_count) /
+                                   (bond_force / std::max<std::size_t>(1, model.bonds.size()))
+                             : 1.0;
+    const bool ramp_done = (step + 1) * dt >= r.ramp_time;
+    long steps_left = -1;
+    if (ramp_done && previous_ratio > r.unbalanced_ratio && r.unbalanced_ratio > 0) {
+      const double rate =
+          std::log(previous_ratio / r.unbalanced_ratio) / (step + 1 - previous_check);
+      if (rate > 0) steps_left = long(std::log(r.unbalanced_ratio / options.tolerance) / rate);
+    } else if (!ramp_done) {
+      steps_left = long((r.ramp_time - (step + 1) * dt) / dt);
+    }
+    previous_ratio = r.unbalanced_ratio;
+    previous_check = step + 1;
+    if (progress) progress(step + 1, r.unbalanced_ratio, steps_left);
+    if (ramp_done && r.unbalanced_ratio < options.tolerance) {
+      r.converged = true;
+      ++step;
+      break;
+    }
+  }
+  r.steps = step;
+  // Final force evaluation without moving (dt = 0): forces and stresses of the final state.
+  if (r.stable) evaluate_bond_forces(model, s, 0.0);
+  r.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  r.bond_steps_per_second =
+      r.wall_seconds > 0 ? double(r.steps) * model.bonds.size() / r.wall_seconds : 0;
+  return r;
+}
+
+}  // namespace demfem::dem

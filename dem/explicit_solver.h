@@ -1,0 +1,69 @@
+// Explicit quasi-static solver of the UCS test: symplectic (semi-implicit) Euler, mass-
+// proportional viscous damping tuned to the specimen's fundamental mode, platens driven along a
+// smooth displacement ramp and held until the unbalanced force ratio falls below a tolerance.
+#pragma once
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "dem/ucs_model.h"
+
+namespace demfem::dem {
+
+struct ExplicitOptions {
+  double strain = 1e-4;           // imposed compressive strain ε_z (shortening positive)
+  double time_step_factor = 0.4;  // dt = factor · critical estimate 2/ω_max (Gershgorin)
+  double damping_ratio = 1.0;     // ζ of the fundamental mode: c = 2 ζ ω_0
+  double ramp_periods = 1.0;      // ramp duration in fundamental periods 2π/ω_0
+  double tolerance = 1e-6;        // unbalanced force ratio that ends the hold phase
+  long max_steps = 200000;
+  int check_interval = 20;       // steps between convergence and blow-up checks
+  double blowup_factor = 100.0;  // |u| > factor · ε · L_max means the run exploded
+};
+
+struct DemState {
+  std::vector<Vec3> u, v, force;         // per sphere: displacement, velocity, net bond force
+  std::vector<Vec3> omega, moment;       // rotational DOFs (empty without rotations)
+  std::vector<SymTensor> stress;         // Eqs. 10-11 from the last force evaluation
+  std::vector<Vec3> shear_displacement;  // δ_t per bond, in the current tangent plane
+  std::vector<Vec3> previous_spring;     // (k_t δ_t) of the previous step (Eq. 18)
+  std::vector<double> normal_force;      // per bond, compression positive
+  std::vector<Vec3> tangential_force;    // per bond, on sphere i
+};
+
+struct ExplicitResult {
+  DemState state;
+  long steps = 0;
+  bool stable = true;
+  bool converged = false;  // reached the unbalanced force tolerance
+  long unstable_step = -1;
+  std::string instability;  // why the run was declared unstable
+  double unbalanced_ratio = 0;
+  double time_step = 0, critical_time_step = 0, fundamental_omega = 0, damping = 0;
+  double ramp_time = 0;
+  double wall_seconds = 0;
+  double bond_steps_per_second = 0;
+};
+
+// Called every check interval: step, unbalanced ratio, estimated steps left (−1 = unknown).
+using ProgressCallback = std::function<void(long, double, long)>;
+
+// Allocates and zeroes a state for the model.
+DemState initial_state(const UcsModel& model);
+
+// One force evaluation at the current displacements: bond forces with the lagged stress of the
+// previous evaluation (Eqs. 6, 18), then the new sphere stresses (Eqs. 10, 11). `dt` scales the
+// tangential displacement increment from the velocities.
+void evaluate_bond_forces(const UcsModel& model, DemState& state, double dt);
+
+// Gershgorin bound on the highest frequency of the bond network: dt_crit = 2 / ω_max.
+double critical_time_step(const UcsModel& model);
+
+// π √(E / ρ_eff) / L_max: the lowest axial / breathing mode of the specimen.
+double fundamental_omega(const UcsModel& model);
+
+ExplicitResult run_ucs_explicit(const UcsModel& model, const ExplicitOptions& options,
+                                const ProgressCallback& progress = {});
+
+}  // namespace demfem::dem

@@ -1,0 +1,177 @@
+#include "dem/measure.h"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <numeric>
+
+namespace demfem::dem {
+
+// Eq. 25
+double macro_young_modulus(double reaction_force, double section, double strain) {
+  return reaction_force / section / strain;
+}
+
+// Eq. 26
+bool poisson_ratio_between(Vec3 initial, Vec3 final, double& nu) {
+  const double xy_in = std::hypot(initial.x, initial.y), xy_fin = std::hypot(final.x, final.y);
+  const double z_in = std::abs(initial.z), z_fin = std::abs(final.z);
+  if (xy_in <= 0 || xy_fin <= 0 || z_in <= 0 || z_fin <= 0) return false;
+  const double lateral = 1.0 - xy_in / xy_fin, axial = 1.0 - z_in / z_fin;
+  if (axial == 0) return false;
+  nu = -lateral / axial;
+  return true;
+}
+
+namespace {
+
+// The two most distant centres: candidates are the extreme spheres along the 13 lattice
+// directions of a cube; the exact maximum is taken among them (the farthest pair of a point set
+// lies on its convex hull, whose extreme points these directions sample).
+std::pair<int, int> most_distant_pair(const std::vector<Vec3>& x) {
+  static const double dirs[13][3] = {{1, 0, 0},  {0, 1, 0},  {0, 0, 1}, {1, 1, 0},  {1, -1, 0},
+                                     {1, 0, 1},  {1, 0, -1}, {0, 1, 1}, {0, 1, -1}, {1, 1, 1},
+                                     {1, 1, -1}, {1, -1, 1}, {-1, 1, 1}};
+  std::vector<int> candidates;
+  for (const auto& d : dirs) {
+    const Vec3 dir{d[0], d[1], d[2]};
+    auto key = [&](int k) { return dot(x[k], dir); };
+    std::vector<int> order(x.size());
+    std::iota(order.begin(), order.end(), 0);
+    const std::size_t take = std::min<std::size_t>(4, x.size());
+    std::partial_sort(order.begin(), order.begin() + take, order.end(),
+                      [&](int a, int b) { return key(a) < key(b); });
+    candidates.insert(candidates.end(), order.begin(), order.begin() + take);
+    std::partial_sort(order.begin(), order.begin() + take, order.end(),
+                      [&](int a, int b) { return key(a) > key(b); });
+    candidates.insert(candidates.end(), order.begin(), order.begin() + take);
+  }
+  std::sort(candidates.begin(), candidates.end());
+  candidates.erase(std::unique(candidates.begin(), candidates.end()), candidates.end());
+  double best = -1;
+  std::pair<int, int> pair{0, 0};
+  for (std::size_t a = 0; a < candidates.size(); ++a)
+    for (std::size_t b = a + 1; b < candidates.size(); ++b) {
+      const Vec3 d = x[candidates[b]] - x[candidates[a]];
+      const double l2 = dot(d, d);
+      // Ties (opposite corners of a box) go to the lowest indices for reproducibility.
+      if (l2 > best * (1 + 1e-12)) {
+        best = l2;
+        pair = {candidates[a], candidates[b]};
+      }
+    }
+  return pair;
+}
+
+}  // namespace
+
+UcsMeasurements measure_ucs(const UcsModel& model, const DemState& state,
+                            const MeasureOptions& options) {
+  UcsMeasurements m;
+  const Packing& p = model.packing;
+  const std::size_t ns = p.size(), nb = model.bonds.size();
+  const Vec3 L = p.box.size;
+  m.strain = options.strain;
+
+  for (std::size_t i = 0; i < ns; ++i) {
+    if (model.platen[i] > 0) m.reaction_top += state.force[i].z;     // pushed up by the specimen
+    if (model.platen[i] < 0) m.reaction_bottom -= state.force[i].z;  // pushed down
+  }
+  m.E_macro =
+      macro_young_modulus(0.5 * (m.reaction_top + m.reaction_bottom), L.x * L.y, options.strain);
+
+  // Diagonal
+  const auto [a, b] = most_distant_pair(p.position);
+  m.diagonal_i = a;
+  m.diagonal_j = b;
+  {
+    const Vec3 d0 = p.position[b] - p.position[a];
+    const Vec3 d1 = d0 + state.u[b] - state.u[a];
+    double nu = 0;
+    m.nu_diagonal = poisson_ratio_between(d0, d1, nu) ? nu : 0.0;
+  }
+
+  // Bonds
+  const double sin_min = std::sin(options.bond_inclination_min_deg * 3.14159265358979323846 / 180);
+  m.nu_per_bond.assign(nb, 0.0);
+  m.bond_inclined.assign(nb, 0);
+  std::vector<double> sphere_sum(ns, 0.0);
+  std::vector<int> sphere_count(ns, 0);
+  double sum = 0;
+  for (std::size_t k = 0; k < nb; ++k) {
+    const int i = model.bonds.i[k], j = model.bonds.j[k];
+    const Vec3 d0 = model.offset0[k];
+    const double len = norm(d0);
+    const double nz = std::abs(d0.z) / len, nxy = std::hypot(d0.x, d0.y) / len;
+    if (nz < sin_min || nxy < sin_min) continue;
+    double nu = 0;
+    if (!poisson_ratio_between(d0, d0 + state.u[j] - state.u[i], nu)) continue;
+    m.nu_per_bond[k] = nu;
+    m.bond_inclined[k] = 1;
+    sum += nu;
+    ++m.inclined_bonds;
+    sphere_sum[i] += nu;
+    sphere_sum[j] += nu;
+    ++sphere_count[i];
+    ++sphere_count[j];
+  }
+  m.nu_bonds = m.inclined_bonds > 0 ? sum / m.inclined_bonds : 0.0;
+  m.nu_per_sphere.assign(ns, 0.0);
+  for (std::size_t i = 0; i < ns; ++i)
+    if (sphere_count[i] > 0) m.nu_per_sphere[i] = sphere_sum[i] / sphere_count[i];
+
+  // Side faces: mean lateral displacement of the spheres on x = 0, x = Lx, y = 0, y = Ly.
+  double lateral_strain[2] = {0, 0};
+  for (int axis = 0; axis < 2; ++axis) {
+    double lo = 0, hi = 0;
+    long nlo = 0, nhi = 0;
+    for (std::size_t i = 0; i < ns; ++i) {
+      const double tol = options.face_tolerance * p.radius[i];
+      if (p.position[i][axis] <= tol) {
+        lo += state.u[i][axis];
+        ++nlo;
+      } else if (p.position[i][axis] >= L[axis] - tol) {
+        hi += state.u[i][axis];
+        ++nhi;
+      }
+    }
+    if (nlo > 0 && nhi > 0) lateral_strain[axis] = (hi / nhi - lo / nlo) / L[axis];
+  }
+  m.nu_faces = 0.5 * (lateral_strain[0] + lateral_strain[1]) / options.strain;
+
+  // Interior fit u ≈ u0 + ∇u x over spheres away from every face.
+  double mean_d = 0;
+  for (double r : p.radius) mean_d += 2 * r;
+  mean_d /= std::max<std::size_t>(1, ns);
+  const double margin = options.interior_layers * mean_d;
+  Eigen::Matrix4d ata = Eigen::Matrix4d::Zero();
+  Eigen::Matrix<double, 4, 3> atb = Eigen::Matrix<double, 4, 3>::Zero();
+  double stress_zz = 0;
+  for (std::size_t i = 0; i < ns; ++i) {
+    const Vec3 x = p.position[i];
+    bool inside = true;
+    for (int k = 0; k < 3; ++k) inside = inside && x[k] >= margin && x[k] <= L[k] - margin;
+    if (!inside) continue;
+    ++m.interior_spheres;
+    const Eigen::Vector4d row(1.0, x.x - 0.5 * L.x, x.y - 0.5 * L.y, x.z - 0.5 * L.z);
+    ata += row * row.transpose();
+    for (int k = 0; k < 3; ++k) atb.col(k) += row * state.u[i][k];
+    stress_zz += state.stress[i].zz;
+  }
+  if (m.interior_spheres >= 8) {
+    const Eigen::Matrix<double, 4, 3> coef = ata.ldlt().solve(atb);
+    const double exx = coef(1, 0), eyy = coef(2, 1), ezz = coef(3, 2);
+    if (ezz != 0) {
+      m.nu_interior = -0.5 * (exx + eyy) / ezz;
+      // In equilibrium every horizontal section carries the platen force: the interior modulus
+      // is that stress over the interior's own strain (soft or stiff skin layers drop out).
+      m.E_interior = 0.5 * (m.reaction_top + m.reaction_bottom) / (L.x * L.y) / -ezz;
+      m.interior_mean_stress_zz = stress_zz / m.interior_spheres;
+      m.interior_strain_zz = -ezz;
+    }
+  }
+  return m;
+}
+
+}  // namespace demfem::dem

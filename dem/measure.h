@@ -1,0 +1,49 @@
+// Macro measurements of the UCS test (paper Section 4.2) and field diagnostics.
+#pragma once
+
+#include <vector>
+
+#include "dem/explicit_solver.h"
+#include "dem/ucs_model.h"
+
+namespace demfem::dem {
+
+// Eq. 25: E_macro = (Σ F_react / (Lx Ly)) / ε_z.
+double macro_young_modulus(double reaction_force, double section, double strain);
+
+// Eq. 26 between two sphere centres: ν = −(1 − d_xy,in / d_xy,fin) / (1 − d_z,in / d_z,fin).
+// Returns false (ν undefined) when either projection vanishes.
+bool poisson_ratio_between(Vec3 initial, Vec3 final, double& nu);
+
+struct UcsMeasurements {
+  double strain = 0;                             // ε_z imposed between the platen centre planes
+  double reaction_top = 0, reaction_bottom = 0;  // compressive platen forces, N
+  double E_macro = 0;                            // Eq. 25 with the mean of both platens
+  double nu_diagonal = 0;                        // Eq. 26 on the two most distant centres
+  int diagonal_i = -1, diagonal_j = -1;
+  double nu_bonds = 0;  // mean of Eq. 26 over inclined bonds
+  long inclined_bonds = 0;
+  double nu_faces = 0;  // side faces' mean lateral displacement
+  // Interior: least-squares strain of the spheres at least `interior_layers` mean diameters
+  // from every face; E_interior is the platen stress over that strain.
+  double nu_interior = 0, E_interior = 0;
+  double interior_strain_zz = 0;       // compressive strain of the interior fit
+  double interior_mean_stress_zz = 0;  // mean Eq. 10 sphere stress of the interior spheres
+  long interior_spheres = 0;
+  std::vector<double> nu_per_bond;  // 0 where not inclined (see `inclined`)
+  std::vector<char> bond_inclined;
+  std::vector<double> nu_per_sphere;  // mean of its inclined bonds; 0 if none
+};
+
+struct MeasureOptions {
+  double strain = 1e-4;
+  double bond_inclination_min_deg = 10.0;  // bonds within this angle of horizontal/vertical are
+                                           // not "inclined": Eq. 26 is undefined or noisy there
+  double interior_layers = 2.0;
+  double face_tolerance = 0.05;
+};
+
+UcsMeasurements measure_ucs(const UcsModel& model, const DemState& state,
+                            const MeasureOptions& options);
+
+}  // namespace demfem::dem

@@ -1,0 +1,58 @@
+// A bonded-DEM specimen ready to solve: packing, bonds, areas, stiffnesses, masses, platens.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "dem/bonds.h"
+#include "dem/packing.h"
+
+namespace demfem::dem {
+
+struct Material {
+  double E = 1e9;         // Pa
+  double nu = 0.2;        // -
+  double density = 2500;  // kg/m³
+};
+
+struct LawOptions {
+  bool poisson_term = true;  // Eq. 6 extra term
+  bool shear_term = true;    // Eq. 18 extra term
+  bool rotations = false;    // rotational DOFs (contact-point velocity includes ω × l)
+};
+
+enum class MassModel { sphere, representative };  // own volume, or ρ V of Eq. 11 (Appendix B)
+enum class Platens { frictionless, bonded };
+
+struct ModelOptions {
+  LawOptions law;
+  MassModel mass = MassModel::sphere;
+  double mass_scaling = 1.0;  // uniform factor on every mass (reported)
+  Platens platens = Platens::frictionless;
+  double face_tolerance = 0.05;  // centre within tol * R of z = 0 / Lz: a platen sphere
+};
+
+struct UcsModel {
+  Packing packing;
+  BondList bonds;
+  Material material;
+  ModelOptions options;
+  // per bond
+  std::vector<double> area, kn, kt;        // kt from L0 (small strain)
+  std::vector<double> branch_i, branch_j;  // |l| from each centre to the contact point
+  std::vector<Vec3> offset0;               // X0_j − X0_i
+  // per sphere
+  std::vector<double> volume;  // Eq. 11
+  std::vector<double> mass, inertia;
+  std::vector<std::int8_t> platen;  // −1 bottom, +1 top, 0 free
+  std::vector<int> coordination;
+
+  std::size_t spheres() const { return packing.size(); }
+};
+
+// Builds stiffnesses, Eq. 11 volumes, masses and platen flags; areas are given per bond.
+UcsModel make_ucs_model(Packing packing, BondList bonds, std::vector<double> areas,
+                        const Material& material, const ModelOptions& options);
+
+}  // namespace demfem::dem
