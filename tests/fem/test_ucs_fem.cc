@@ -1,0 +1,247 @@
+// The solver against what is known exactly: the uniform frictionless field (patch test), the
+// boundary conditions where they are imposed, the octant's symmetry, the error paths. Every test
+// is collective and also runs on two ranks (ctest fem_tests_two_ranks).
+#include <gtest/gtest.h>
+#include <mpi.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <random>
+#include <string>
+
+#include "common/errors.h"
+#include "common/h5file.h"
+#include "fem/ucs_fem.h"
+
+namespace {
+
+using demfem::fem::FemParameters;
+using demfem::fem::FemResult;
+using demfem::fem::solve_ucs;
+using Points = std::vector<std::array<double, 3>>;
+
+FemParameters frictionless(int degree, std::array<double, 3> box = {1, 1, 1}) {
+  FemParameters p;
+  p.box = box;
+  p.E = 7e10;
+  p.nu = 0.27;
+  p.strain = 1e-3;
+  p.degree = degree;
+  p.initial_refinement = 1;
+  return p;
+}
+
+// Random points inside the box plus the awkward ones: corners, a face centre, mesh vertices.
+Points test_points(const std::array<double, 3>& box, int n = 40) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> unit(0, 1);
+  Points points;
+  for (int i = 0; i < n; ++i)
+    points.push_back({unit(rng) * box[0], unit(rng) * box[1], unit(rng) * box[2]});
+  points.push_back({0, 0, 0});
+  points.push_back({box[0], box[1], box[2]});
+  points.push_back({0.5 * box[0], 0.5 * box[1], 0.5 * box[2]});
+  points.push_back({0.25 * box[0], 0.5 * box[1], box[2]});
+  return points;
+}
+
+double max_relative_error(const FemParameters& p, const Points& points, const FemResult& r) {
+  double scale = 0, error = 0;
+  for (std::size_t k = 0; k < points.size(); ++k) {
+    const auto exact = demfem::fem::analytic_frictionless_displacement(p, points[k]);
+    for (int d = 0; d < 3; ++d) {
+      scale = std::max(scale, std::abs(exact[d]));
+      error = std::max(error, std::abs(r.displacement[k][d] - exact[d]));
+    }
+  }
+  return error / scale;
+}
+
+void expect_uniform_field(const FemParameters& p, const Points& points, const FemResult& r) {
+  ASSERT_EQ(r.displacement.size(), points.size());
+  EXPECT_LT(max_relative_error(p, points, r), 1e-10);
+  EXPECT_NEAR(r.E_macro / p.E, 1.0, 1e-10);
+  EXPECT_NEAR(r.nu / p.nu, 1.0, 1e-10);
+  const double e = p.strain;
+  const double strain[9] = {p.nu * e, 0, 0, 0, p.nu * e, 0, 0, 0, -e};
+  for (std::size_t k = 0; k < points.size(); ++k)
+    for (int c = 0; c < 9; ++c) {
+      EXPECT_NEAR(r.strain[k][c], strain[c], 1e-10 * e) << "point " << k << " component " << c;
+      const double sigma = c == 8 ? -p.E * e : 0.0;  // tension-positive: compression is negative
+      EXPECT_NEAR(r.stress[k][c], sigma, 1e-10 * p.E * e) << "point " << k << " component " << c;
+    }
+  EXPECT_TRUE(r.converged);
+  EXPECT_EQ(r.refinements, 0);
+}
+
+TEST(PatchTest, FrictionlessQ1IsExact) {
+  const auto p = frictionless(1);
+  const auto points = test_points(p.box);
+  expect_uniform_field(p, points, solve_ucs(p, points, ""));
+}
+
+TEST(PatchTest, FrictionlessQ2IsExact) {
+  const auto p = frictionless(2);
+  const auto points = test_points(p.box);
+  expect_uniform_field(p, points, solve_ucs(p, points, ""));
+}
+
+TEST(PatchTest, NonCubicBoxOnCoarsestMesh) {
+  auto p = frictionless(1, {0.02, 0.03, 0.05});
+  p.initial_refinement = 0;  // 2 x 4 x 6 coarse cells: the centre axis has vertices
+  const auto points = test_points(p.box);
+  const auto r = solve_ucs(p, points, "");
+  expect_uniform_field(p, points, r);
+  EXPECT_EQ(r.cells, 2 * 4 * 6);
+}
+
+TEST(PatchTest, OctantFrictionlessIsExact) {
+  auto p = frictionless(2, {1, 1, 2});
+  p.octant = true;
+  const auto points = test_points(p.box);
+  expect_uniform_field(p, points, solve_ucs(p, points, ""));
+}
+
+TEST(BoundaryConditions, BondedPlatensHoldTheFaces) {
+  auto p = frictionless(1);
+  p.bonded_platens = true;
+  p.adaptive = false;
+  p.initial_refinement = 2;
+  const Points points = {{0.3, 0.7, 0.0}, {1.0, 0.2, 0.0}, {0.6, 0.1, 1.0},
+                         {0.0, 1.0, 1.0}, {0.0, 0.5, 0.5}, {1.0, 0.5, 0.5}};
+  const auto r = solve_ucs(p, points, "");
+  const double top = -p.strain * p.box[2];
+  for (int k = 0; k < 4; ++k) {
+    EXPECT_NEAR(r.displacement[k][0], 0, 1e-14);
+    EXPECT_NEAR(r.displacement[k][1], 0, 1e-14);
+    EXPECT_NEAR(r.displacement[k][2], k < 2 ? 0.0 : top, 1e-14);
+  }
+  // Barrelling: the side faces move out (x- face to -x, x+ face to +x), symmetric about the axis.
+  EXPECT_LT(r.displacement[4][0], 0);
+  EXPECT_NEAR(r.displacement[5][0], -r.displacement[4][0], 1e-12);
+  // Bonded platens stiffen the specimen and restrain its lateral strain.
+  EXPECT_GT(r.E_macro, p.E);
+  EXPECT_GT(r.nu, 0);
+  EXPECT_LT(r.nu, p.nu);
+  EXPECT_FALSE(r.converged);  // a single, non-adaptive solve does not claim convergence
+}
+
+TEST(BoundaryConditions, FrictionlessRollersFixTheCentreAxis) {
+  const auto p = frictionless(1);
+  const Points points = {{0.5, 0.5, 0.0}, {0.5, 0.5, 1.0}, {0.5, 1.0, 0.0}, {0.5, 0.5, 0.37}};
+  const auto r = solve_ucs(p, points, "");
+  for (const auto& u : r.displacement) {
+    EXPECT_NEAR(u[0], 0, 1e-14);
+    EXPECT_NEAR(u[1], 0, 1e-14);
+  }
+  EXPECT_NEAR(r.displacement[1][2], -p.strain, 1e-14);
+  EXPECT_NEAR(r.displacement[2][1], 0.5 * p.nu * p.strain, 1e-13);  // free to slide in y
+}
+
+TEST(Octant, BondedAgreesWithFullModel) {
+  auto p = frictionless(1, {1, 1, 1.5});
+  p.bonded_platens = true;
+  p.adaptive = false;
+  p.initial_refinement = 2;
+  p.solver_tolerance = 1e-12;
+  const Points points = test_points(p.box, 30);
+  const auto full = solve_ucs(p, points, "");
+  p.octant = true;
+  const auto octant = solve_ucs(p, points, "");
+  EXPECT_EQ(full.cells, 8 * octant.cells);
+  EXPECT_NEAR(octant.E_macro / full.E_macro, 1.0, 1e-9);
+  EXPECT_NEAR(octant.nu / full.nu, 1.0, 1e-8);
+  for (std::size_t k = 0; k < points.size(); ++k)
+    for (int d = 0; d < 3; ++d)
+      EXPECT_NEAR(octant.displacement[k][d], full.displacement[k][d], 1e-9 * p.strain);
+  for (std::size_t k = 0; k < points.size(); ++k)
+    for (int c = 0; c < 9; ++c)
+      EXPECT_NEAR(octant.stress[k][c], full.stress[k][c], 1e-7 * p.E * p.strain);
+}
+
+TEST(Adaptive, BondedPlatensConverge) {
+  auto p = frictionless(1);
+  p.bonded_platens = true;
+  p.initial_refinement = 1;
+  p.tolerance = 2e-2;
+  p.octant = true;
+  const Points points = test_points(p.box, 20);
+  const auto r = solve_ucs(p, points, "");
+  EXPECT_TRUE(r.converged);
+  ASSERT_GE(r.convergence.size(), 2u);
+  EXPECT_EQ(r.refinements + 1, static_cast<int>(r.convergence.size()));
+  EXPECT_LT(r.convergence.back().E_change, p.tolerance);
+  EXPECT_LT(r.convergence.back().field_change, p.tolerance);
+  for (std::size_t c = 1; c < r.convergence.size(); ++c)
+    EXPECT_GT(r.convergence[c].dofs, r.convergence[c - 1].dofs);
+  // Energy convergence from above: the stiffness decreases monotonically with refinement.
+  for (std::size_t c = 1; c < r.convergence.size(); ++c)
+    EXPECT_LE(r.convergence[c].E_macro, r.convergence[c - 1].E_macro * (1 + 1e-12));
+}
+
+TEST(Errors, SolverFailureNamesTheResidual) {
+  auto p = frictionless(1);
+  p.solver_max_iterations = 1;
+  try {
+    solve_ucs(p, test_points(p.box, 3), "");
+    FAIL() << "expected SolverError";
+  } catch (const demfem::SolverError& e) {
+    EXPECT_NE(std::string(e.what()).find("relative residual"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Errors, PointOutsideTheBox) {
+  const auto p = frictionless(1);
+  EXPECT_THROW(solve_ucs(p, {{0.5, 0.5, 0.5}, {0.5, 1.5, 0.5}}, ""), demfem::FileError);
+}
+
+TEST(Errors, BadParametersAreInputErrors) {
+  auto p = frictionless(1);
+  p.nu = 0.5;
+  EXPECT_THROW(solve_ucs(p, {}, ""), demfem::InputError);
+  p = frictionless(1);
+  p.coarse_cells = {3, 3, 3};
+  p.initial_refinement = 0;
+  EXPECT_THROW(solve_ucs(p, {}, ""), demfem::InputError);
+}
+
+TEST(Output, FilesAreCompleteAndAtomic) {
+  int rank = 0, size = 1;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  MPI_Comm_size(MPI_COMM_WORLD, &size);
+  // One directory for all ranks: the name must not depend on the rank or pid.
+  const std::string dir = ::testing::TempDir() + "demfem_fem_output_np" + std::to_string(size);
+  if (rank == 0) {
+    ::mkdir(dir.c_str(), 0755);
+    for (const char* f : {"/fem.h5", "/fem_mesh.h5", "/fem_mesh.xdmf"})
+      std::remove((dir + f).c_str());
+  }
+  MPI_Barrier(MPI_COMM_WORLD);
+  const auto p = frictionless(2);
+  const auto points = test_points(p.box, 5);
+  const auto r = solve_ucs(p, points, dir);
+  if (rank == 0) {
+    demfem::h5::File file(dir + "/fem.h5", demfem::h5::File::Mode::read);
+    const std::uint64_t n = points.size();
+    EXPECT_EQ(file.shape("/points/position"), (std::vector<std::uint64_t>{n, 3}));
+    EXPECT_EQ(file.shape("/points/displacement"), (std::vector<std::uint64_t>{n, 3}));
+    EXPECT_EQ(file.shape("/points/strain"), (std::vector<std::uint64_t>{n, 9}));
+    EXPECT_EQ(file.shape("/points/stress"), (std::vector<std::uint64_t>{n, 9}));
+    const auto u = file.read_doubles("/points/displacement");
+    EXPECT_DOUBLE_EQ(u[3 * 2 + 2], r.displacement[2][2]);
+    const auto s = file.read_doubles("/points/stress");
+    EXPECT_DOUBLE_EQ(s[8], r.stress[0][8]);
+    EXPECT_NEAR(file.read_attribute_doubles("/", "E_macro")[0], r.E_macro, 0);
+    EXPECT_TRUE(std::ifstream(dir + "/fem_mesh.h5").good());
+    std::ifstream xdmf(dir + "/fem_mesh.xdmf");
+    const std::string text((std::istreambuf_iterator<char>(xdmf)), {});
+    EXPECT_NE(text.find("fem_mesh.h5:"), std::string::npos);  // refers to the final name
+    EXPECT_EQ(text.find(".tmp."), std::string::npos);
+  }
+  MPI_Barrier(MPI_COMM_WORLD);
+}
+
+}  // namespace
