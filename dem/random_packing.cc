@@ -375,7 +375,7 @@ RandomPackingParameters paper_random_specimen() {
   p.box = Box{{0.5, 0.5, 0.5}};
   p.mean_diameter = 0.02;
   p.distribution = SizeDistribution::lognormal;
-  p.spread = 0.45;
+  p.spread = 0.4915;
   p.sphere_count = 11511;
   p.target_porosity = 0.25;
   p.seed = 20150611;
@@ -391,12 +391,10 @@ namespace {
 // Volume of the ball {|p| < r} with p_k > -h_k for the three axes (h_k = distance of the
 // centre to the one face it may cross, +inf if none), by Gauss–Legendre quadrature over z
 // of the disc ∩ quadrant area, which is itself integrated in x in closed form.
-double quadrant_disc_area(double rho, double hx, double hy) {
-  // Area of {x² + y² < ρ², x > −hx, y > −hy} = ∫_{max(−ρ,−hx)}^{ρ} (√(ρ²−x²) − max(−√, −hy)) dx.
-  if (rho <= 0) return 0;
-  const double x0 = std::max(-rho, -hx);
-  if (x0 >= rho) return 0;
-  // Split where the lower limit −hy meets the circle: |x| < √(ρ² − hy²) is cut by y = −hy.
+// Gauss–Legendre on [a, b] after the substitution x = ρ sin θ, which removes the square-root
+// behaviour of chords at x = ±ρ; f is integrated over pieces split at its kinks.
+template <class F>
+double integrate_over_circle(double rho, double x0, std::vector<double> kinks, F f) {
   constexpr int kNodes = 8;
   static const double gx[kNodes] = {-0.9602898564975363, -0.7966664774136267, -0.5255324099163290,
                                     -0.1834346424956498, 0.1834346424956498,  0.5255324099163290,
@@ -404,29 +402,39 @@ double quadrant_disc_area(double rho, double hx, double hy) {
   static const double gw[kNodes] = {0.1012285362903763, 0.2223810344533745, 0.3137066458778873,
                                     0.3626837833783620, 0.3626837833783620, 0.3137066458778873,
                                     0.2223810344533745, 0.1012285362903763};
-  auto chord = [&](double x) {
-    const double s = std::sqrt(std::max(0.0, rho * rho - x * x));
-    return s - std::max(-s, -hy);
-  };
-  std::vector<double> breaks = {x0, rho};
-  if (hy < rho) {
-    const double c = std::sqrt(rho * rho - hy * hy);
-    for (double b : {-c, c})
-      if (b > x0 && b < rho) breaks.push_back(b);
-  }
-  std::sort(breaks.begin(), breaks.end());
-  double area = 0;
-  for (std::size_t s = 0; s + 1 < breaks.size(); ++s) {
-    // Substitution x = a + (b−a)(1−cos θ)/2 would remove the √ end singularity; four
-    // sub-intervals per piece are enough for 1e-6 relative accuracy here.
-    const int sub = 8;
-    const double a = breaks[s], b = breaks[s + 1], h = (b - a) / sub;
-    for (int q = 0; q < sub; ++q) {
-      const double mid = a + (q + 0.5) * h;
-      for (int g = 0; g < kNodes; ++g) area += 0.5 * h * gw[g] * chord(mid + 0.5 * h * gx[g]);
+  std::vector<double> t = {std::asin(std::clamp(x0 / rho, -1.0, 1.0)), 0.5 * kPi};
+  for (double k : kinks)
+    if (k > x0 && k < rho) t.push_back(std::asin(k / rho));
+  std::sort(t.begin(), t.end());
+  double sum = 0;
+  for (std::size_t s = 0; s + 1 < t.size(); ++s) {
+    const double half = 0.5 * (t[s + 1] - t[s]), mid = 0.5 * (t[s + 1] + t[s]);
+    for (int sub = 0; sub < 2; ++sub) {  // two panels per piece
+      const double m = mid + (sub - 0.5) * half, h = 0.5 * half;
+      for (int g = 0; g < kNodes; ++g) {
+        const double th = m + h * gx[g];
+        sum += h * gw[g] * f(rho * std::sin(th)) * rho * std::cos(th);
+      }
     }
   }
-  return area;
+  return sum;
+}
+
+// Area of {x² + y² < ρ², x > −hx, y > −hy} (h = +inf for an uncut side).
+double quadrant_disc_area(double rho, double hx, double hy) {
+  if (rho <= 0) return 0;
+  const double x0 = std::max(-rho, -hx);
+  if (x0 >= rho) return 0;
+  auto chord = [&](double x) {
+    const double s = std::sqrt(std::max(0.0, rho * rho - x * x));
+    return s + std::min(s, hy);
+  };
+  std::vector<double> kinks;
+  if (hy < rho) {  // where y = −hy meets the circle
+    const double c = std::sqrt(rho * rho - hy * hy);
+    kinks = {-c, c};
+  }
+  return integrate_over_circle(rho, x0, kinks, chord);
 }
 
 double cap_volume(double r, double depth_inside) {
@@ -463,24 +471,17 @@ double ball_volume_in_box(const Vec3& c, double r, const Box& box) {
   if (std::isinf(h[1])) zk = 1;
   const int xk = (zk + 1) % 3, yk = (zk + 2) % 3;
   const double z0 = std::max(-r, -h[zk]);
-  constexpr int kNodes = 8;
-  static const double gx[kNodes] = {-0.9602898564975363, -0.7966664774136267, -0.5255324099163290,
-                                    -0.1834346424956498, 0.1834346424956498,  0.5255324099163290,
-                                    0.7966664774136267,  0.9602898564975363};
-  static const double gw[kNodes] = {0.1012285362903763, 0.2223810344533745, 0.3137066458778873,
-                                    0.3626837833783620, 0.3626837833783620, 0.3137066458778873,
-                                    0.2223810344533745, 0.1012285362903763};
-  const int sub = 16;
-  const double step = (r - z0) / sub;
-  double volume = 0;
-  for (int q = 0; q < sub; ++q) {
-    const double mid = z0 + (q + 0.5) * step;
-    for (int g = 0; g < kNodes; ++g) {
-      const double z = mid + 0.5 * step * gx[g];
-      volume += 0.5 * step * gw[g] *
-                quadrant_disc_area(std::sqrt(std::max(0.0, r * r - z * z)), h[xk], h[yk]);
+  // Slice areas change form where the disc radius passes hx, hy or the corner distance.
+  std::vector<double> kinks;
+  for (double reach : {h[xk], h[yk], std::hypot(h[xk], h[yk])})
+    if (reach < r) {
+      const double zc = std::sqrt(r * r - reach * reach);
+      kinks.push_back(-zc);
+      kinks.push_back(zc);
     }
-  }
+  const double volume = integrate_over_circle(r, z0, kinks, [&](double z) {
+    return quadrant_disc_area(std::sqrt(std::max(0.0, r * r - z * z)), h[xk], h[yk]);
+  });
   return volume;
 }
 
@@ -496,22 +497,36 @@ double lens_volume(double r1, double r2, double dist) {
          (12 * dist);
 }
 
-// Eigenvalues (ascending) of a symmetric 3x3 tensor, closed form (Smith 1961); the library
-// does not link Eigen and a 3x3 needs no iteration.
-std::array<double, 3> eigenvalues(const SymTensor& m) {
-  const double q = m.trace() / 3;
-  const double off = m.xy * m.xy + m.xz * m.xz + m.yz * m.yz;
-  const double a = m.xx - q, b = m.yy - q, c = m.zz - q;
-  const double p = std::sqrt((a * a + b * b + c * c + 2 * off) / 6);
-  if (p < 1e-15 * std::max(1.0, std::abs(q))) return {q, q, q};
-  // det((m − qI)/p) / 2 = cos 3φ
-  const double ia = a / p, ib = b / p, ic = c / p, ixy = m.xy / p, ixz = m.xz / p, iyz = m.yz / p;
-  const double det =
-      ia * (ib * ic - iyz * iyz) - ixy * (ixy * ic - iyz * ixz) + ixz * (ixy * iyz - ib * ixz);
-  const double phi = std::acos(std::clamp(det / 2, -1.0, 1.0)) / 3;
-  const double e_max = q + 2 * p * std::cos(phi);
-  const double e_min = q + 2 * p * std::cos(phi + 2 * kPi / 3);
-  return {e_min, 3 * q - e_max - e_min, e_max};
+// Eigenvalues (ascending) of a symmetric 3x3 tensor by cyclic Jacobi rotations: the library
+// does not link Eigen, and the closed (trigonometric) form loses digits at near-degenerate
+// eigenvalues, which is exactly the isotropic case we care about.
+std::array<double, 3> eigenvalues(const SymTensor& t) {
+  double a[3][3] = {{t.xx, t.xy, t.xz}, {t.xy, t.yy, t.yz}, {t.xz, t.yz, t.zz}};
+  for (int sweep = 0; sweep < 50; ++sweep) {
+    const double off = a[0][1] * a[0][1] + a[0][2] * a[0][2] + a[1][2] * a[1][2];
+    if (off < 1e-30 * (a[0][0] * a[0][0] + a[1][1] * a[1][1] + a[2][2] * a[2][2]) + 1e-300) break;
+    for (int p = 0; p < 2; ++p)
+      for (int q = p + 1; q < 3; ++q) {
+        if (a[p][q] == 0) continue;
+        const double theta = 0.5 * (a[q][q] - a[p][p]) / a[p][q];
+        const double tan =
+            (theta >= 0 ? 1.0 : -1.0) / (std::abs(theta) + std::sqrt(theta * theta + 1));
+        const double c = 1 / std::sqrt(tan * tan + 1), sn = tan * c;
+        for (int k = 0; k < 3; ++k) {  // A ← A J (columns p, q)
+          const double akp = a[k][p], akq = a[k][q];
+          a[k][p] = c * akp - sn * akq;
+          a[k][q] = sn * akp + c * akq;
+        }
+        for (int k = 0; k < 3; ++k) {  // A ← Jᵀ A (rows p, q)
+          const double apk = a[p][k], aqk = a[q][k];
+          a[p][k] = c * apk - sn * aqk;
+          a[q][k] = sn * apk + c * aqk;
+        }
+      }
+  }
+  std::array<double, 3> e = {a[0][0], a[1][1], a[2][2]};
+  std::sort(e.begin(), e.end());
+  return e;
 }
 
 bool ball_reaches_face(const Vec3& c, double r, const Box& box) {
@@ -570,27 +585,32 @@ void coordination_statistics(const Packing& p, const BondList& bonds, PackingSta
 }
 
 void overlap_statistics(const Packing& p, const BondList& bonds, PackingStatistics& s) {
+  constexpr double kTouching = 1e-6;
   double sum = 0, sum_positive = 0;
-  std::size_t positive = 0;
+  std::size_t positive = 0, touching = 0;
   for (std::size_t b = 0; b < bonds.size(); ++b) {
     const double r1 = p.radius[bonds.i[b]], r2 = p.radius[bonds.j[b]];
     const double gamma = bonds.initial_overlap[b];
     const double relative = gamma / (0.5 * (r1 + r2));
     sum += relative;
-    if (gamma > 0) {
+    // Relaxed contacts touch to round-off; only a real overlap counts as one.
+    if (relative > kTouching) {
       ++positive;
       sum_positive += relative;
       s.overlap_max = std::max(s.overlap_max, relative);
       s.overlap_max_smaller_radius =
           std::max(s.overlap_max_smaller_radius, gamma / std::min(r1, r2));
-    } else {
+    } else if (relative < -kTouching) {
       s.gap_max = std::max(s.gap_max, -relative);
+    } else {
+      ++touching;
     }
   }
   const std::size_t nb = bonds.size();
   s.overlap_mean = nb ? sum / nb : 0;
   s.overlap_mean_positive = positive ? sum_positive / positive : 0;
   s.overlapping_bond_fraction = nb ? double(positive) / nb : 0;
+  s.touching_bond_fraction = nb ? double(touching) / nb : 0;
 }
 
 void fabric_statistics(const Packing& p, const BondList& bonds, PackingStatistics& s) {

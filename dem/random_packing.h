@@ -86,7 +86,8 @@ struct PackingStatistics {
   double overlap_max = 0;                 // largest γ / ((R1+R2)/2)
   double overlap_max_smaller_radius = 0;  // largest γ / min(R1, R2)
   double gap_max = 0;                     // largest −γ / ((R1+R2)/2) among bonds (0 if none)
-  double overlapping_bond_fraction = 0;   // bonds with γ > 0
+  double overlapping_bond_fraction = 0;   // bonds with γ > 1e-6 (R1+R2)/2
+  double touching_bond_fraction = 0;      // bonds with |γ| <= 1e-6 (R1+R2)/2
 
   // Eigenvalues (ascending) of the bond-orientation tensor (1/Nb) Σ n⊗n; isotropic = 1/3 each.
   std::array<double, 3> fabric_eigenvalues{};

@@ -1,0 +1,4 @@
+add_executable(random_packing_tests test_random_packing.cc)
+target_link_libraries(random_packing_tests PRIVATE demfem_dem GTest::gtest_main)
+target_compile_options(random_packing_tests PRIVATE ${DEMFEM_WARNINGS})
+gtest_discover_tests(random_packing_tests DISCOVERY_TIMEOUT 60)
