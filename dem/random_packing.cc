@@ -379,7 +379,7 @@ RandomPackingParameters paper_random_specimen() {
   p.sphere_count = 11511;
   p.target_porosity = 0.25;
   p.seed = 20150611;
-  p.bond_gap_tolerance = 0.1;
+  p.bond_gap_tolerance = 0.8;
   return p;
 }
 
