@@ -1,1 +1,207 @@
-int main() { return 0; }
+// demfem: verification harness for bonded-DEM models of elastic solids.
+// Subcommands run the stages of one data flow (docs/cli.md); exit statuses in common/errors.h.
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+
+#include "apps/mpi_session.h"
+#include "apps/pipeline.h"
+#include "common/errors.h"
+#include "common/h5file.h"
+#include "common/scene.h"
+#include "dem/io.h"
+
+namespace fs = std::filesystem;
+using namespace demfem;
+using nlohmann::json;
+
+namespace {
+
+bool terminal_progress(bool quiet) {
+  return !quiet && ::isatty(STDERR_FILENO) && std::getenv("CI") == nullptr;
+}
+
+// All files of a run are first written into a staging folder inside the output directory and
+// moved into place only when every stage has succeeded (summary.json last), so a failed or
+// killed run leaves the previous complete result or nothing.
+class StagedOutput {
+ public:
+  StagedOutput(const std::string& out_dir, int rank) : final_(out_dir), rank_(rank) {
+    staging_ = (fs::path(out_dir) / (".staging-" + std::to_string(::getpid()))).string();
+    if (rank_ == 0) fs::create_directories(staging_);
+  }
+  ~StagedOutput() {
+    std::error_code ec;
+    if (rank_ == 0) fs::remove_all(staging_, ec);
+    if (rank_ == 0 && created_final_ && !committed_ && fs::is_empty(final_, ec))
+      fs::remove(final_, ec);
+  }
+  void note_created(bool created) { created_final_ = created; }
+  const std::string& dir() const { return staging_; }
+  void commit() {
+    if (rank_ != 0) return;
+    std::vector<fs::path> files;
+    for (const auto& e : fs::directory_iterator(staging_)) files.push_back(e.path());
+    std::sort(files.begin(), files.end(), [](const fs::path& a, const fs::path& b) {
+      return (a.filename() == "summary.json") < (b.filename() == "summary.json");
+    });
+    for (const auto& f : files) fs::rename(f, fs::path(final_) / f.filename());
+    committed_ = true;
+  }
+
+ private:
+  std::string final_, staging_;
+  int rank_;
+  bool created_final_ = false, committed_ = false;
+};
+
+struct Stages {
+  bool packing = true, areas = false, dem = true, fem = false;
+};
+
+int run_scene(const std::string& scene_path, const std::string& out_dir, Stages stages, bool quiet,
+              const MpiSession& mpi) {
+  RunContext ctx;
+  ctx.scene = read_scene(scene_path);
+  ctx.mpi_rank = mpi.rank();
+  ctx.mpi_size = mpi.size();
+  ctx.progress = terminal_progress(quiet);
+  validate_run_inputs(ctx.scene);
+  if (stages.dem && !ctx.scene.dem.enabled) stages.dem = false;
+  if (stages.dem && ctx.scene.dem.area_model == "exact" && ctx.scene.dem.area_file.empty())
+    stages.areas = true;
+  const dem::Packing packing = make_packing(ctx.scene);
+  if (stages.dem) check_packing(ctx.scene, packing);
+
+  // Inputs are good: only now does anything get written.
+  const bool existed = fs::exists(out_dir);
+  if (existed && !fs::is_directory(out_dir))
+    throw InputError("--out", out_dir + " exists and is not a directory");
+  StagedOutput staged(out_dir, mpi.rank());
+  staged.note_created(!existed);
+  ctx.out_dir = staged.dir();
+
+  json summary;
+  summary["demfem"] = provenance(ctx);
+  if (stages.packing) summary["packing"] = run_packing_stage(ctx, packing);
+  if (stages.areas) summary["areas"] = run_areas_stage(ctx, packing);
+  if (stages.dem) summary["dem"] = run_dem_stage(ctx, packing);
+  if (stages.fem) summary["fem"] = run_fem_stage(ctx, packing);
+  write_summary(ctx, summary);
+  staged.commit();
+  if (mpi.rank() == 0) {
+    if (summary.contains("dem")) {
+      const json& d = summary["dem"];
+      if (d["stable"].get<bool>())
+        std::printf(
+            "dem: E_macro %.6g Pa (error %+.3f %%), nu diagonal %.4f, bonds %s, faces %.4f, %ld "
+            "steps, %.2f s\n",
+            d["E_macro"].get<double>(), 100 * d["E_error"].get<double>(),
+            d["nu_diagonal"].get<double>(),
+            d["nu_bonds"].is_null() ? "n/a" : std::to_string(d["nu_bonds"].get<double>()).c_str(),
+            d["nu_faces"].get<double>(), d["steps"].get<long>(), d["wall_seconds"].get<double>());
+      else
+        std::printf("dem: UNSTABLE at step %ld (%s)\n", d["unstable_step"].get<long>(),
+                    d["instability"].get<std::string>().c_str());
+    }
+    if (summary.contains("fem")) {
+      const json& f = summary["fem"];
+      std::printf("fem: E_macro %.6g Pa, nu %.6f, %lld dofs, %.2f s\n", f["E_macro"].get<double>(),
+                  f["nu"].get<double>(), f["dofs"].get<long long>(),
+                  f["wall_seconds"].get<double>());
+    }
+    std::printf("wrote %s/summary.json\n", out_dir.c_str());
+  }
+  return exit_ok;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  MpiSession mpi(argc, argv);
+  CLI::App app{
+      "demfem: does this sphere packing, with this contact law, behave like the elastic "
+      "continuum it stands for?"};
+  app.require_subcommand(1);
+  std::string scene, out = "out", packing_out;
+  bool quiet = false;
+
+  auto* run =
+      app.add_subcommand("run", "run every stage the scene enables (packing, areas, DEM, FEM)");
+  run->add_option("scene", scene, "scene file (JSON)")->required();
+  run->add_option("--out", out, "output directory")->capture_default_str();
+  run->add_flag("--quiet", quiet, "no progress lines");
+
+  auto* dem_cmd = app.add_subcommand("dem", "run the DEM stage alone");
+  dem_cmd->add_option("scene", scene, "scene file (JSON)")->required();
+  dem_cmd->add_option("--out", out, "output directory")->capture_default_str();
+  dem_cmd->add_flag("--quiet", quiet, "no progress lines");
+
+  auto* fem_cmd = app.add_subcommand("fem", "run the FEM continuum reference alone");
+  fem_cmd->add_option("scene", scene, "scene file (JSON)")->required();
+  fem_cmd->add_option("--out", out, "output directory")->capture_default_str();
+
+  auto* areas = app.add_subcommand("areas", "exact power-diagram areas of the scene's packing");
+  areas->add_option("scene", scene, "scene file (JSON)")->required();
+  areas->add_option("--out", out, "output directory")->capture_default_str();
+
+  auto* pack = app.add_subcommand("packing", "generate the scene's packing into an HDF5 file");
+  pack->add_option("scene", scene, "scene file (JSON)")->required();
+  pack->add_option("--out", packing_out, "packing file (.h5)")->required();
+
+  auto* validate = app.add_subcommand("validate", "check a scene file and exit");
+  validate->add_option("scene", scene, "scene file (JSON)")->required();
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? exit_ok : exit_bad_input;
+  }
+
+  try {
+    if (*run) {
+      Stages st;
+      const Scene s = read_scene(scene);
+      st.fem = s.fem_enabled;
+      return run_scene(scene, out, st, quiet, mpi);
+    }
+    if (*dem_cmd) return run_scene(scene, out, Stages{false, false, true, false}, quiet, mpi);
+    if (*fem_cmd) return run_scene(scene, out, Stages{false, false, false, true}, true, mpi);
+    if (*areas) return run_scene(scene, out, Stages{true, true, false, false}, true, mpi);
+    if (*pack) {
+      const Scene s = read_scene(scene);
+      validate_run_inputs(s);
+      const dem::Packing p = make_packing(s);
+      if (mpi.rank() == 0) dem::write_packing(packing_out, p);
+      std::printf("wrote %s: %zu spheres\n", packing_out.c_str(), p.size());
+      return exit_ok;
+    }
+    if (*validate) {
+      const Scene s = read_scene(scene);
+      validate_run_inputs(s);
+      std::printf("%s: valid\n", scene.c_str());
+      return exit_ok;
+    }
+  } catch (const InputError& e) {
+    std::fprintf(stderr, "demfem: error: %s\n", e.what());
+    return exit_bad_input;
+  } catch (const FileError& e) {
+    std::fprintf(stderr, "demfem: error: %s\n", e.what());
+    return exit_bad_file;
+  } catch (const h5::Error& e) {
+    std::fprintf(stderr, "demfem: error: %s\n", e.what());
+    return exit_bad_file;
+  } catch (const SolverError& e) {
+    std::fprintf(stderr, "demfem: error: %s\n", e.what());
+    return exit_solver_failure;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "demfem: internal error: %s\n", e.what());
+    return exit_internal_error;
+  }
+  return exit_ok;
+}

@@ -88,6 +88,9 @@ Scene parse_scene(const nlohmann::json& json, const std::string& source_path) {
     p.porosity = r.number("porosity", 0.36);
     JsonReader::require(p.porosity > 0 && p.porosity < 1, r.key_path("porosity"),
                         "must be in (0, 1), got " + format_value(p.porosity));
+    p.count = r.integer("count", 0);
+    JsonReader::require(p.count >= 0, r.key_path("count"),
+                        "must be >= 0, got " + std::to_string(p.count));
     const long seed = r.integer("seed", 1);
     JsonReader::require(seed >= 0, r.key_path("seed"), "must be >= 0, got " + std::to_string(seed));
     p.seed = static_cast<unsigned long long>(seed);

@@ -30,6 +30,7 @@ struct Scene {
     double spread = 0.25;                  // uniform: relative half-width; lognormal: std of ln d
     std::vector<std::pair<double, double>> discrete;  // (diameter m, number fraction)
     double porosity = 0.36;                           // target
+    long count = 0;  // > 0: exactly this many spheres (overrides porosity)
     unsigned long long seed = 1;
   } packing;
 

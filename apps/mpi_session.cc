@@ -1,0 +1,32 @@
+#include "apps/mpi_session.h"
+
+#include <mpi.h>
+
+#ifdef DEMFEM_HAVE_FEM
+#include <deal.II/base/mpi.h>
+#endif
+
+namespace demfem {
+
+struct MpiSession::Impl {
+#ifdef DEMFEM_HAVE_FEM
+  Impl(int& argc, char**& argv) : init(argc, argv, 1) {}
+  dealii::Utilities::MPI::MPI_InitFinalize init;
+#else
+  Impl(int& argc, char**& argv) {
+    MPI_Init(&argc, &argv);
+  }
+  ~Impl() {
+    MPI_Finalize();
+  }
+#endif
+};
+
+MpiSession::MpiSession(int& argc, char**& argv) : impl_(std::make_unique<Impl>(argc, argv)) {
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
+  MPI_Comm_size(MPI_COMM_WORLD, &size_);
+}
+
+MpiSession::~MpiSession() = default;
+
+}  // namespace demfem

@@ -1,0 +1,398 @@
+#include "apps/pipeline.h"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <numeric>
+#include <unordered_map>
+
+#include "common/atomic_file.h"
+#include "common/errors.h"
+#include "dem/area_models.h"
+#include "dem/bonds.h"
+#include "dem/explicit_solver.h"
+#include "dem/io.h"
+#include "dem/measure.h"
+#include "dem/random_packing.h"
+#include "dem/ucs_model.h"
+#ifdef DEMFEM_HAVE_FEM
+#include "fem/ucs_fem.h"
+#endif
+#ifdef DEMFEM_HAVE_CGAL
+#include "compare/power_diagram.h"
+#endif
+
+#ifndef DEMFEM_GIT_COMMIT
+#define DEMFEM_GIT_COMMIT "unknown"
+#endif
+
+namespace demfem {
+namespace {
+
+using nlohmann::json;
+
+// JSON null instead of a non-finite number: no NaN ever reaches a table.
+json finite_or_null(double x) {
+  return std::isfinite(x) ? json(x) : json(nullptr);
+}
+
+double relative_error(double measured, double expected) {
+  return expected != 0 ? measured / expected - 1.0 : measured - expected;
+}
+
+std::vector<std::array<double, 3>> centres_of(const dem::Packing& p) {
+  std::vector<std::array<double, 3>> c(p.size());
+  for (std::size_t s = 0; s < p.size(); ++s)
+    c[s] = {p.position[s].x, p.position[s].y, p.position[s].z};
+  return c;
+}
+
+// Spheres without bonds and specimens in several pieces cannot carry a load: refuse them.
+void check_connectivity(const dem::Packing& packing, const dem::BondList& bonds) {
+  const std::size_t n = packing.size();
+  std::vector<int> coordination = dem::coordination(bonds, n);
+  std::size_t isolated = 0, first = 0;
+  for (std::size_t s = 0; s < n; ++s)
+    if (coordination[s] == 0 && isolated++ == 0) first = s;
+  if (isolated > 0)
+    throw FileError("packing: " + std::to_string(isolated) + " sphere(s) have no bond (first: " +
+                    std::to_string(first) + "); raise packing.bond_tolerance or fix the packing");
+  std::vector<std::size_t> parent(n);
+  std::iota(parent.begin(), parent.end(), 0);
+  auto find = [&](std::size_t x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  };
+  for (std::size_t b = 0; b < bonds.size(); ++b) parent[find(bonds.i[b])] = find(bonds.j[b]);
+  std::size_t pieces = 0;
+  for (std::size_t s = 0; s < n; ++s) pieces += find(s) == s;
+  if (pieces > 1)
+    throw FileError("packing: the bonded specimen falls apart into " + std::to_string(pieces) +
+                    " disconnected pieces; raise packing.bond_tolerance or fix the packing");
+}
+
+dem::AreaOptions area_options(const Scene& s) {
+  dem::AreaOptions o;
+  o.model = dem::parse_area_model(s.dem.area_model);
+  o.initial_radius =
+      s.dem.alpha_initial_radius == "min" ? dem::InitialRadius::min : dem::InitialRadius::mean;
+  o.outside_table = s.dem.alpha_outside_table == "extrapolate" ? dem::AlphaOutsideTable::extrapolate
+                                                               : dem::AlphaOutsideTable::clamp;
+  o.boundary =
+      s.dem.alpha_boundary == "literal" ? dem::AlphaBoundary::literal : dem::AlphaBoundary::mirror;
+  o.combine = s.dem.alpha_combine == "min"        ? dem::AreaCombine::min
+              : s.dem.alpha_combine == "harmonic" ? dem::AreaCombine::harmonic
+                                                  : dem::AreaCombine::mean;
+  o.face_tolerance = s.dem.face_tolerance;
+  return o;
+}
+
+class TerminalProgress {
+ public:
+  explicit TerminalProgress(bool enabled, const char* label) : enabled_(enabled), label_(label) {}
+  ~TerminalProgress() {
+    if (enabled_ && printed_) std::fprintf(stderr, "\n");
+  }
+  void operator()(long step, double ratio, long steps_left, double seconds_per_step) {
+    if (!enabled_) return;
+    const auto now = std::chrono::steady_clock::now();
+    if (printed_ && now - last_ < std::chrono::milliseconds(250)) return;
+    last_ = now;
+    printed_ = true;
+    if (steps_left >= 0)
+      std::fprintf(stderr, "\r%s step %8ld  unbalanced %.2e  ~%.0f s left   ", label_, step, ratio,
+                   steps_left * seconds_per_step);
+    else
+      std::fprintf(stderr, "\r%s step %8ld  unbalanced %.2e                ", label_, step, ratio);
+    std::fflush(stderr);
+  }
+
+ private:
+  bool enabled_;
+  const char* label_;
+  bool printed_ = false;
+  std::chrono::steady_clock::time_point last_;
+};
+
+}  // namespace
+
+void check_packing(const Scene& scene, const dem::Packing& packing) {
+  check_connectivity(packing, dem::find_bonds(packing, scene.packing.bond_tolerance));
+}
+
+void validate_run_inputs(const Scene& scene) {
+#ifdef DEMFEM_HAVE_FEM
+  if (scene.fem_enabled)
+    fem::fem_parameters_from_json(scene.fem, scene.specimen.size, scene.material.E,
+                                  scene.material.nu, scene.load.strain,
+                                  scene.load.platens == "bonded");
+#else
+  if (scene.fem_enabled) throw InputError("fem", "this build has no FEM (deal.II) stage");
+#endif
+#ifndef DEMFEM_HAVE_CGAL
+  if (scene.dem.area_model == "exact" && scene.dem.area_file.empty())
+    throw InputError("dem.area_model",
+                     "\"exact\" needs dem.area_file or a build with CGAL (compare/)");
+#endif
+  if (scene.packing.kind == "file") dem::read_packing(scene.packing.file);  // throws FileError
+  if (scene.material.nu >= 0.5 && !scene.dem.stability_study)
+    throw InputError("material.nu", "must be < 0.5");
+}
+
+dem::Packing make_packing(const Scene& s) {
+  const dem::Box box{{s.specimen.size[0], s.specimen.size[1], s.specimen.size[2]}};
+  const auto& p = s.packing;
+  dem::Packing packing;
+  if (p.kind == "cartesian") {
+    packing = dem::cartesian_packing(box, p.diameter, p.spacing);
+  } else if (p.kind == "staggered") {
+    packing = dem::staggered_packing(box, p.diameter, p.spacing);
+  } else if (p.kind == "random") {
+    dem::RandomPackingParameters r;
+    r.box = box;
+    r.mean_diameter = p.diameter;
+    r.distribution = p.distribution == "lognormal"  ? dem::SizeDistribution::lognormal
+                     : p.distribution == "discrete" ? dem::SizeDistribution::discrete
+                                                    : dem::SizeDistribution::uniform;
+    r.spread = p.spread;
+    r.discrete = p.discrete;
+    r.target_porosity = p.porosity;
+    r.sphere_count = std::size_t(p.count);
+    r.seed = p.seed;
+    packing = dem::random_packing(r);
+  } else {
+    packing = dem::read_packing(p.file);
+    for (int k = 0; k < 3; ++k)
+      if (std::abs(packing.box.size[k] - s.specimen.size[k]) > 1e-9 * s.specimen.size[k])
+        throw InputError("specimen.size", "does not match the box of packing file " + p.file);
+  }
+  return packing;
+}
+
+json provenance(const RunContext& ctx) {
+  json p;
+  p["scene_file"] = ctx.scene.source_path;
+  p["scene"] = ctx.scene.json;
+  p["commit"] = DEMFEM_GIT_COMMIT;
+#if defined(__clang__)
+  p["compiler"] = std::string("clang ") + __clang_version__;
+#elif defined(__GNUC__)
+  p["compiler"] = std::string("gcc ") + __VERSION__;
+#endif
+  p["threads"] = 1;
+  p["mpi_ranks"] = ctx.mpi_size;
+  p["seed"] = ctx.scene.packing.seed;
+  return p;
+}
+
+void write_summary(const RunContext& ctx, const json& summary) {
+  if (ctx.mpi_rank != 0) return;
+  write_file_atomically(ctx.out_dir + "/summary.json", summary.dump(2) + "\n");
+}
+
+json run_packing_stage(const RunContext& ctx, const dem::Packing& packing) {
+  if (ctx.mpi_rank == 0) dem::write_packing(ctx.out_dir + "/packing.h5", packing);
+  json j;
+  j["kind"] = packing.kind;
+  j["spheres"] = packing.size();
+  j["file"] = "packing.h5";
+  return j;
+}
+
+json run_areas_stage(const RunContext& ctx, const dem::Packing& packing) {
+#ifdef DEMFEM_HAVE_CGAL
+  const auto start = std::chrono::steady_clock::now();
+  const compare::PowerDiagram d =
+      compare::compute_power_diagram(centres_of(packing), packing.radius,
+                                     {packing.box.size.x, packing.box.size.y, packing.box.size.z});
+  if (ctx.mpi_rank == 0) compare::write_power_diagram(ctx.out_dir + "/areas.h5", d);
+  json j;
+  j["faces"] = d.faces.size();
+  j["hidden"] = d.hidden_count;
+  j["volume_error"] = d.volume_error;
+  j["wall_area_error"] = d.wall_area_error;
+  j["invariants_ok"] = d.invariants_ok;
+  if (!d.diagnostics.empty()) j["diagnostics"] = d.diagnostics;
+  j["build_seconds"] = d.build_seconds;
+  j["wall_seconds"] =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return j;
+#else
+  (void)ctx;
+  (void)packing;
+  throw InputError("dem.area_model", "this build has no CGAL areas stage");
+#endif
+}
+
+json run_dem_stage(const RunContext& ctx, const dem::Packing& packing) {
+  const Scene& s = ctx.scene;
+  const auto start = std::chrono::steady_clock::now();
+  dem::BondList bonds = dem::find_bonds(packing, s.packing.bond_tolerance);
+  check_connectivity(packing, bonds);
+
+  json j;
+  std::vector<double> areas;
+  const dem::AreaOptions ao = area_options(s);
+  if (ao.model == dem::AreaModel::exact) {
+#ifdef DEMFEM_HAVE_CGAL
+    const std::string file = s.dem.area_file.empty() ? ctx.out_dir + "/areas.h5" : s.dem.area_file;
+    const compare::PowerDiagram d = compare::read_power_diagram(file);
+    if (d.cell_volume.size() != packing.size())
+      throw FileError(file + ": has " + std::to_string(d.cell_volume.size()) +
+                      " spheres, the packing " + std::to_string(packing.size()));
+    std::unordered_map<std::uint64_t, double> face;
+    face.reserve(d.faces.size() * 2);
+    for (const auto& f : d.faces) face[std::uint64_t(f.i) << 32 | std::uint64_t(f.j)] = f.area;
+    areas.assign(bonds.size(), 0.0);
+    long without_face = 0;
+    for (std::size_t b = 0; b < bonds.size(); ++b) {
+      auto it = face.find(std::uint64_t(bonds.i[b]) << 32 | std::uint64_t(bonds.j[b]));
+      if (it == face.end()) {
+        ++without_face;
+      } else {
+        areas[b] = it->second;
+      }
+    }
+    j["bonds_without_face"] = without_face;
+    j["faces_without_bond"] = long(d.faces.size()) - (long(bonds.size()) - without_face);
+#else
+    throw InputError("dem.area_model", "\"exact\" needs a build with CGAL (compare/)");
+#endif
+  } else {
+    areas = dem::bond_areas(packing, bonds, ao);
+  }
+
+  dem::ModelOptions mo;
+  mo.law.poisson_term = s.dem.poisson_term;
+  mo.law.shear_term = s.dem.shear_term;
+  mo.law.rotations = s.dem.rotations;
+  mo.mass =
+      s.dem.mass == "representative" ? dem::MassModel::representative : dem::MassModel::sphere;
+  mo.mass_scaling = s.dem.mass_scaling;
+  mo.platens = s.load.platens == "bonded" ? dem::Platens::bonded : dem::Platens::frictionless;
+  mo.face_tolerance = s.dem.face_tolerance;
+  const dem::Material material{s.material.E, s.material.nu, s.material.density};
+  const std::size_t bond_count = bonds.size();
+  const dem::UcsModel model =
+      dem::make_ucs_model(packing, std::move(bonds), std::move(areas), material, mo);
+
+  dem::ExplicitOptions eo;
+  eo.strain = s.load.strain;
+  eo.time_step_factor = s.dem.time_step_factor;
+  eo.damping_ratio = s.dem.damping_ratio;
+  eo.ramp_periods = s.dem.ramp_periods;
+  eo.tolerance = s.dem.tolerance;
+  eo.max_steps = s.dem.max_steps;
+  TerminalProgress bar(ctx.progress && ctx.mpi_rank == 0, "dem");
+  const auto solve_start = std::chrono::steady_clock::now();
+  auto progress = [&](long step, double ratio, long left) {
+    const double elapsed =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - solve_start).count();
+    bar(step, ratio, left, elapsed / std::max(1L, step));
+  };
+  const dem::ExplicitResult r = dem::run_ucs_explicit(model, eo, progress);
+
+  dem::MeasureOptions mopt;
+  mopt.strain = s.load.strain;
+  mopt.bond_inclination_min_deg = s.measure.bond_inclination_min_deg;
+  mopt.interior_layers = s.measure.interior_layers;
+  mopt.face_tolerance = s.dem.face_tolerance;
+
+  const auto coordination = model.coordination;
+  j["spheres"] = packing.size();
+  j["bonds"] = bond_count;
+  j["coordination"] = 2.0 * bond_count / packing.size();
+  j["law"] = s.dem.law;
+  j["poisson_term"] = s.dem.poisson_term;
+  j["shear_term"] = s.dem.shear_term;
+  j["area_model"] = s.dem.area_model;
+  j["solver"] = "explicit";
+  j["steps"] = r.steps;
+  j["stable"] = r.stable;
+  j["converged"] = r.converged;
+  j["unbalanced_ratio"] = finite_or_null(r.unbalanced_ratio);
+  j["time_step"] = r.time_step;
+  j["critical_time_step"] = r.critical_time_step;
+  j["fundamental_omega"] = r.fundamental_omega;
+  j["damping"] = r.damping;
+  j["mass_scaling"] = s.dem.mass_scaling;
+  j["solve_seconds"] = r.wall_seconds;
+  j["bond_steps_per_second"] = r.bond_steps_per_second;
+  if (!r.stable) {
+    j["unstable_step"] = r.unstable_step;
+    j["instability"] = r.instability;
+    for (const char* key : {"E_macro", "E_error", "nu_diagonal", "nu_bonds", "nu_faces"})
+      j[key] = nullptr;
+  } else {
+    const dem::UcsMeasurements m = dem::measure_ucs(model, r.state, mopt);
+    const double E = s.material.E, nu = s.material.nu;
+    j["strain"] = m.strain;
+    j["reaction_top"] = m.reaction_top;
+    j["reaction_bottom"] = m.reaction_bottom;
+    j["E_macro"] = finite_or_null(m.E_macro);
+    j["E_error"] = finite_or_null(relative_error(m.E_macro, E));
+    j["nu_diagonal"] = finite_or_null(m.nu_diagonal);
+    j["nu_diagonal_error"] = finite_or_null(relative_error(m.nu_diagonal, nu));
+    j["nu_bonds"] = m.inclined_bonds > 0 ? finite_or_null(m.nu_bonds) : json(nullptr);
+    j["nu_bonds_error"] =
+        m.inclined_bonds > 0 ? finite_or_null(relative_error(m.nu_bonds, nu)) : json(nullptr);
+    j["inclined_bonds"] = m.inclined_bonds;
+    j["nu_faces"] = finite_or_null(m.nu_faces);
+    j["nu_faces_error"] = finite_or_null(relative_error(m.nu_faces, nu));
+    j["interior_spheres"] = m.interior_spheres;
+    j["E_interior"] = finite_or_null(m.E_interior);
+    j["E_interior_error"] = finite_or_null(relative_error(m.E_interior, E));
+    j["nu_interior"] = finite_or_null(m.nu_interior);
+    j["nu_interior_error"] = finite_or_null(relative_error(m.nu_interior, nu));
+    if (s.output.fields && ctx.mpi_rank == 0) dem::write_dem_fields(ctx.out_dir, model, r.state, m);
+  }
+  j["wall_seconds"] =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return j;
+}
+
+json run_fem_stage(const RunContext& ctx, const dem::Packing& packing) {
+#ifdef DEMFEM_HAVE_FEM
+  const Scene& s = ctx.scene;
+  const fem::FemParameters params =
+      fem::fem_parameters_from_json(s.fem, s.specimen.size, s.material.E, s.material.nu,
+                                    s.load.strain, s.load.platens == "bonded");
+  const fem::FemResult r = fem::solve_ucs(params, centres_of(packing), ctx.out_dir);
+  json j;
+  j["E_macro"] = finite_or_null(r.E_macro);
+  j["E_error"] = finite_or_null(relative_error(r.E_macro, s.material.E));
+  j["nu"] = finite_or_null(r.nu);
+  j["nu_error"] = finite_or_null(relative_error(r.nu, s.material.nu));
+  j["dofs"] = r.dofs;
+  j["cells"] = r.cells;
+  j["refinements"] = r.refinements;
+  j["converged"] = r.converged;
+  j["degree"] = params.degree;
+  j["wall_seconds"] = r.wall_seconds;
+  j["setup_seconds"] = r.setup_seconds;
+  j["assembly_seconds"] = r.assembly_seconds;
+  j["solve_seconds"] = r.solve_seconds;
+  j["cg_iterations"] = r.cg_iterations;
+  j["mpi_ranks"] = r.n_ranks;
+  json table = json::array();
+  for (const auto& row : r.convergence)
+    table.push_back({{"cycle", row.cycle},
+                     {"dofs", row.dofs},
+                     {"cells", row.cells},
+                     {"E_macro", row.E_macro},
+                     {"nu", row.nu},
+                     {"E_change", row.E_change},
+                     {"field_change", row.field_change}});
+  j["convergence"] = table;
+  return j;
+#else
+  (void)ctx;
+  (void)packing;
+  throw InputError("fem", "this build has no FEM (deal.II) stage");
+#endif
+}
+
+}  // namespace demfem

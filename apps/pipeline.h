@@ -1,0 +1,41 @@
+// The data flow of a run: scene -> packing -> bonds -> areas -> DEM solve -> FEM reference ->
+// summary. Each stage writes what the next one reads into the run directory.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "common/scene.h"
+#include "dem/packing.h"
+
+namespace demfem {
+
+struct RunContext {
+  Scene scene;
+  std::string out_dir;
+  int mpi_rank = 0, mpi_size = 1;
+  bool progress = false;  // terminal progress lines
+};
+
+// Checks everything that can be checked before any output exists: the scene (done by
+// read_scene), the FEM section, input files. Throws InputError / FileError.
+void validate_run_inputs(const Scene& scene);
+
+dem::Packing make_packing(const Scene& scene);
+
+// Refuses packings that cannot carry a load: spheres without bonds, disconnected pieces.
+void check_packing(const Scene& scene, const dem::Packing& packing);
+
+// Stages; each returns its part of summary.json and writes its files into ctx.out_dir.
+nlohmann::json run_packing_stage(const RunContext& ctx, const dem::Packing& packing);
+nlohmann::json run_areas_stage(const RunContext& ctx, const dem::Packing& packing);
+nlohmann::json run_dem_stage(const RunContext& ctx, const dem::Packing& packing);
+nlohmann::json run_fem_stage(const RunContext& ctx, const dem::Packing& packing);
+
+// Provenance recorded in every output: scene, commit, compiler, threads, seed.
+nlohmann::json provenance(const RunContext& ctx);
+
+// Writes summary.json atomically (rank 0 only).
+void write_summary(const RunContext& ctx, const nlohmann::json& summary);
+
+}  // namespace demfem
