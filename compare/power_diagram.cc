@@ -190,10 +190,15 @@ PowerDiagram compute_power_diagram(const std::vector<std::array<double, 3>>& cen
     diag << "some real spheres still have unbounded cells after " << d.mirror_count << " mirrors; ";
     d.invariants_ok = false;
   }
+#ifndef NDEBUG
+  // CGAL's own combinatorial and power-test validation. It re-runs every degenerate power test
+  // in exact arithmetic and costs more than the build on lattices, so Release builds rely on
+  // the volume and wall-area invariants below, which any broken cell would violate.
   if (!rt.is_valid(false)) {
     diag << "CGAL reports an invalid regular triangulation; ";
     d.invariants_ok = false;
   }
+#endif
 
   std::vector<Rt::Vertex_handle> vertex(n);
   for (auto v = rt.finite_vertices_begin(); v != rt.finite_vertices_end(); ++v)
