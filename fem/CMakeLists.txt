@@ -1,5 +1,11 @@
 # The continuum reference (deal.II). Depends on common/ only.
 find_package(deal.II 9.4 REQUIRED HINTS ${DEAL_II_DIR} /usr/share/cmake/deal.II)
+# deal.II's config defines its imported targets only on request; they are directory-scoped, so
+# make them global for tests/fem and bench/fem.
+if(NOT TARGET ${DEAL_II_TARGET_RELEASE})
+  include(${DEAL_II_TARGET_CONFIG})
+endif()
+set_target_properties(${DEAL_II_TARGET_RELEASE} PROPERTIES IMPORTED_GLOBAL TRUE)
 
 # Parameter parsing has no deal.II in it, so it is its own small library: apps/ can validate a
 # scene's `fem` section without pulling the solver in.

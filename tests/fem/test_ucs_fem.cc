@@ -133,10 +133,11 @@ TEST(BoundaryConditions, FrictionlessRollersFixTheCentreAxis) {
   const auto p = frictionless(1);
   const Points points = {{0.5, 0.5, 0.0}, {0.5, 0.5, 1.0}, {0.5, 1.0, 0.0}, {0.5, 0.5, 0.37}};
   const auto r = solve_ucs(p, points, "");
-  for (const auto& u : r.displacement) {
-    EXPECT_NEAR(u[0], 0, 1e-14);
-    EXPECT_NEAR(u[1], 0, 1e-14);
+  for (const int k : {0, 1, 3}) {  // on the axis
+    EXPECT_NEAR(r.displacement[k][0], 0, 1e-14);
+    EXPECT_NEAR(r.displacement[k][1], 0, 1e-14);
   }
+  EXPECT_NEAR(r.displacement[2][0], 0, 1e-14);  // the roller on the edge midpoint
   EXPECT_NEAR(r.displacement[1][2], -p.strain, 1e-14);
   EXPECT_NEAR(r.displacement[2][1], 0.5 * p.nu * p.strain, 1e-13);  // free to slide in y
 }
@@ -184,7 +185,8 @@ TEST(Adaptive, BondedPlatensConverge) {
 
 TEST(Errors, SolverFailureNamesTheResidual) {
   auto p = frictionless(1);
-  p.solver_max_iterations = 1;
+  p.initial_refinement = 3;  // big enough that the AMG coarse solve is not already exact
+  p.solver_max_iterations = 2;
   try {
     solve_ucs(p, test_points(p.box, 3), "");
     FAIL() << "expected SolverError";
