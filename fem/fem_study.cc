@@ -129,6 +129,7 @@ int main(int argc, char** argv) {
   {
     auto p = base();
     p.octant = true;
+    p.bonded_platens = true;
     p.initial_refinement = 1;
     p.tolerance = quick ? 1e-3 : 1e-4;
     p.max_cycles = 30;
@@ -145,7 +146,7 @@ int main(int argc, char** argv) {
        << ", nu_macro = " << fmt("%.6f", reference.nu) << ").\n\n";
     auto table = [&](const std::vector<demfem::fem::ConvergenceRow>& rows,
                      const std::vector<FemResult>& results) {
-      md << "| cycle | DoFs (octant) | cells | E_macro/E | dE (change) | du (change) | ds (change) "
+      md << "| cycle / level | DoFs (octant) | cells | E_macro/E | dE (change) | du (change) | ds (change) "
             "| E error vs ref | u error vs ref | CG its | s |\n"
          << "|---|---|---|---|---|---|---|---|---|---|---|\n";
       for (std::size_t c = 0; c < rows.size(); ++c) {
@@ -173,7 +174,7 @@ int main(int argc, char** argv) {
       p.initial_refinement = level;
       uniform.push_back(solve_ucs(p, points, ""));
       auto row = uniform.back().convergence.back();
-      row.cycle = level - 1;
+      row.cycle = level;
       if (uniform.size() > 1) {
         const auto& prev = uniform[uniform.size() - 2];
         row.E_change = std::abs(row.E_macro - prev.E_macro) / row.E_macro;
@@ -265,7 +266,7 @@ int main(int argc, char** argv) {
       p.initial_refinement = 1;
       p.tolerance = quick ? 1e-3 : 1e-4;
       p.max_cycles = 30;
-      p.max_dofs = quick ? 100000 : 800000;
+      p.max_dofs = quick ? 100000 : 400000;
       const auto ref = solve_ucs(p, points, "");
       p.adaptive = false;
       p.degree = 1;

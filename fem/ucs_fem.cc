@@ -79,6 +79,7 @@ class PhaseTimer {
 struct MappedPoint {
   Point<dim> position;
   std::array<int, dim> sign{1, 1, 1};
+  std::array<bool, dim> on_plane{false, false, false};  // on an octant symmetry plane
 };
 
 class UcsProblem {
@@ -102,6 +103,7 @@ class UcsProblem {
       MappedPoint m;
       for (int d = 0; d < dim; ++d) {
         m.position[d] = x[d];
+        m.on_plane[d] = p_.octant && std::abs(x[d] - centre_[d]) <= 1e-12 * p_.box[d];
         if (p_.octant && x[d] < centre_[d]) {
           m.sign[d] = -1;
           m.position[d] = 2 * centre_[d] - x[d];
@@ -417,6 +419,11 @@ void UcsProblem::evaluate_at_points() {
     Tensor<2, dim> grad;
     for (int i = 0; i < dim; ++i)
       for (int j = 0; j < dim; ++j) grad[i][j] = s[i] * s[j] * gradients[k][i][j];
+    // A point on a symmetry plane is seen from the octant's side only, where the full model
+    // averages the two mirror cells: the shear components across the plane cancel there.
+    for (int i = 0; i < dim; ++i)
+      for (int j = 0; j < dim; ++j)
+        if (i != j && (mapped_[k].on_plane[i] || mapped_[k].on_plane[j])) grad[i][j] = 0;
     const SymmetricTensor<2, dim> eps = symmetrize(grad);
     const SymmetricTensor<2, dim> sigma =
         lambda_ * trace(eps) * unit_symmetric_tensor<dim>() + 2 * mu_ * eps;
