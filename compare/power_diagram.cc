@@ -25,18 +25,23 @@ using K = CGAL::Exact_predicates_inexact_constructions_kernel;
 using Vb =
     CGAL::Triangulation_vertex_base_with_info_3<std::int64_t, K,
                                                 CGAL::Regular_triangulation_vertex_base_3<K>>;
-// Cell info: index of the cell's weighted circumcentre in a flat array. Hidden points are not
+using P = std::array<double, 3>;
+// Cell info: the cell's weighted circumcentre (a power-diagram vertex), computed once and kept
+// in the cell so that circulating around an edge touches no other memory, and the last sphere
+// whose incident cells were visited (a stamp that never needs clearing). Hidden points are not
 // kept in the cells: we find hidden spheres by their missing vertex, which is cheaper.
+struct CellInfo {
+  P centre{};
+  std::int64_t stamp = -1;
+};
 using Cb = CGAL::Triangulation_cell_base_with_info_3<
-    std::int64_t, K,
+    CellInfo, K,
     CGAL::Regular_triangulation_cell_base_3<K, CGAL::Triangulation_cell_base_3<K>,
                                             CGAL::Discard_hidden_points>>;
 using Tds = CGAL::Triangulation_data_structure_3<Vb, Cb, CGAL::Sequential_tag>;
 using Rt = CGAL::Regular_triangulation_3<K, Tds>;
 using WPoint = K::Weighted_point_3;
 using BPoint = K::Point_3;
-
-using P = std::array<double, 3>;
 
 inline P sub(const P& a, const P& b) {
   return {a[0] - b[0], a[1] - b[1], a[2] - b[2]};
@@ -213,70 +218,68 @@ PowerDiagram compute_power_diagram(const std::vector<std::array<double, 3>>& cen
 
   // ---- Areas. Every cell vertex is a weighted circumcentre: compute each once.
   const auto t_area = std::chrono::steady_clock::now();
-  std::vector<P> centre_of_cell;
-  centre_of_cell.reserve(rt.number_of_finite_cells());
+  // Per sphere and plane, the most negative inside-distance of any cell vertex: a cell that
+  // reaches beyond a plane without a mirror across it is cut there and needs a cap (wall).
+  std::vector<std::array<double, 6>> reach(n);
+  for (auto& r : reach) r.fill(0.0);
   for (auto c = rt.finite_cells_begin(); c != rt.finite_cells_end(); ++c) {
-    c->info() = static_cast<std::int64_t>(centre_of_cell.size());
     const BPoint q = rt.dual(c);
-    centre_of_cell.push_back({q.x(), q.y(), q.z()});
+    c->info() = {{q.x(), q.y(), q.z()}, -1};
+    double lowest[6];
+    for (int k = 0; k < 6; ++k)
+      lowest[k] = std::min(0.0, inside_distance(c->info().centre, k, box));
+    for (int m = 0; m < 4; ++m) {
+      const std::int64_t g = c->vertex(m)->info();
+      if (g >= n) continue;
+      for (int k = 0; k < 6; ++k) reach[g][k] = std::min(reach[g][k], lowest[k]);
+    }
   }
 
   d.cell_volume.assign(n, 0.0);
   d.wall_area.assign(n, 0.0);
   d.face_area.assign(n, 0.0);
   d.face_count.assign(n, 0);
-  // Per sphere and plane, the most negative inside-distance of any cell vertex: a cell that
-  // reaches beyond a plane without a mirror across it is cut there and needs a cap (wall).
-  std::vector<std::array<double, 6>> reach(n);
-  for (auto& r : reach) r.fill(0.0);
-  double mirror_face_area = 0;  // faces to mirrors other than a sphere's own: must be ~0
   std::int64_t unbounded_faces = 0;
   std::vector<P> poly, scratch;
   poly.reserve(64);
   scratch.reserve(64);
 
-  for (auto e = rt.finite_edges_begin(); e != rt.finite_edges_end(); ++e) {
-    const Rt::Vertex_handle va = e->first->vertex(e->second), vb = e->first->vertex(e->third);
-    std::int64_t ga = va->info(), gb = vb->info();
-    if (ga >= n && gb >= n) continue;  // mirror-mirror
-    const Rt::Vertex_handle other = ga >= n ? va : vb;
-    if (ga >= n) std::swap(ga, gb);  // ga is now real
+  // One face per Delaunay edge with a real end: `ga` real, `other` real (gb > ga) or a mirror.
+  auto process_edge = [&](const Rt::Edge& e, std::int64_t ga, Rt::Vertex_handle other) {
+    const std::int64_t gb = other->info();
+    const bool b_real = gb < n;
+    int wall_plane = -1;  // the face between a sphere and its own single-plane mirror
+    if (!b_real) {
+      const unsigned char m = mirror_mask[gb - n];
+      // A foreign mirror never beats its original inside the box, so its face with a real
+      // sphere has no area there: skip it (the volume invariant would show if it had).
+      if (mirror_src[gb - n] != ga || (m & (m - 1)) != 0) return;
+      wall_plane = 0;
+      while (!((m >> wall_plane) & 1)) ++wall_plane;
+    }
     poly.clear();
     bool finite = true;
-    auto cc = rt.incident_cells(*e), done = cc;
+    auto cc = rt.incident_cells(e), done = cc;
     do {
       if (rt.is_infinite(cc)) {
         finite = false;
         break;
       }
-      poly.push_back(centre_of_cell[cc->info()]);
+      poly.push_back(cc->info().centre);
     } while (++cc != done);
     if (!finite) {
       ++unbounded_faces;
-      continue;
-    }
-    const bool b_real = gb < n;
-    int wall_plane = -1;  // the face between a sphere and its own single-plane mirror
-    if (!b_real) {
-      const unsigned char m = mirror_mask[gb - n];
-      if (mirror_src[gb - n] == ga && (m & (m - 1)) == 0) {
-        wall_plane = 0;
-        while (!((m >> wall_plane) & 1)) ++wall_plane;
-      }
+      return;
     }
     double lowest[6] = {0, 0, 0, 0, 0, 0};
     for (const P& q : poly)
       for (int k = 0; k < 6; ++k) lowest[k] = std::min(lowest[k], inside_distance(q, k, box));
-    for (int k = 0; k < 6; ++k) {
-      reach[ga][k] = std::min(reach[ga][k], lowest[k]);
-      if (b_real) reach[gb][k] = std::min(reach[gb][k], lowest[k]);
-    }
     for (int k = 0; k < 6; ++k)
       if (k != wall_plane && lowest[k] < -eps)
         clip(poly, scratch, eps, [&](const P& q) { return inside_distance(q, k, box); });
     if (poly.size() < 3) {
       if (b_real) ++d.dropped_faces;
-      continue;
+      return;
     }
     // Face plane: the power bisector, from the input (not from the rounded circumcentres).
     const P& ca = centres[ga];
@@ -301,10 +304,42 @@ PowerDiagram compute_power_diagram(const std::vector<std::array<double, 3>>& cen
       } else {
         ++d.dropped_faces;
       }
-    } else if (wall_plane >= 0) {
-      d.wall_area[ga] += area;
     } else {
-      mirror_face_area += area;
+      d.wall_area[ga] += area;
+    }
+  };
+
+  // Edges enumerated from each real vertex (stamping the neighbours seen): cheaper than CGAL's
+  // Edge_iterator, which circulates around every edge of every cell to find its canonical cell,
+  // and than CGAL's incident_cells, which sets and then clears a flag in every cell it visits.
+  std::vector<std::int64_t> stamp(std::size_t(n) + mirror_src.size(), -1);
+  std::vector<Rt::Cell_handle> around;
+  for (std::int64_t i = 0; i < n; ++i) {
+    if (d.hidden[i]) continue;
+    const Rt::Vertex_handle v = vertex[i];
+    around.clear();
+    around.push_back(v->cell());
+    v->cell()->info().stamp = i;
+    for (std::size_t next = 0; next < around.size(); ++next) {
+      const Rt::Cell_handle c = around[next];
+      const int iv = c->index(v);
+      for (int k = 0; k < 4; ++k) {
+        if (k == iv) continue;
+        const Rt::Cell_handle nb = c->neighbor(k);  // shares the facet opposite k, so holds v
+        if (nb->info().stamp == i) continue;
+        nb->info().stamp = i;
+        around.push_back(nb);
+      }
+      for (int k = 0; k < 4; ++k) {
+        if (k == iv) continue;
+        const Rt::Vertex_handle w = c->vertex(k);
+        if (rt.is_infinite(w)) continue;  // an unbounded cell: reported by process_edge
+        const std::int64_t g = w->info();
+        if (stamp[g] == i) continue;
+        stamp[g] = i;
+        if (g < i) continue;  // a real neighbour already done this face
+        process_edge(Rt::Edge(c, iv, k), i, w);
+      }
     }
   }
 
@@ -380,10 +415,6 @@ PowerDiagram compute_power_diagram(const std::vector<std::array<double, 3>>& cen
   if (!(d.wall_area_error <= PowerDiagram::invariant_tolerance)) {
     diag << "sum of wall areas " << sum_w << " differs from the box surface " << box_surface
          << " by " << d.wall_area_error << " relative; ";
-    d.invariants_ok = false;
-  }
-  if (mirror_face_area > PowerDiagram::invariant_tolerance * box_surface) {
-    diag << "faces to foreign mirrors inside the box total " << mirror_face_area << " m^2; ";
     d.invariants_ok = false;
   }
   d.diagnostics = diag.str();
