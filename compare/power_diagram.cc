@@ -138,6 +138,13 @@ PowerDiagram compute_power_diagram(const std::vector<std::array<double, 3>>& cen
   // walls bounded and small. Mirrors are added in bands of growing depth until no real sphere
   // is on the convex hull (unbounded cell).
   const auto t_build = std::chrono::steady_clock::now();
+  // Power diagrams do not change when every weight drops by the same amount. With equal radii
+  // (lattices) all weights become exactly 0, which shortens the exact-arithmetic fallback that
+  // CGAL takes on the lattices' many cospherical (degenerate) power tests.
+  const bool equal_radii =
+      std::all_of(radii.begin(), radii.end(), [&](double r) { return r == radii[0]; });
+  const double weight_shift = equal_radii ? radii[0] * radii[0] : 0.0;
+  auto weight = [&](std::int64_t i) { return radii[i] * radii[i] - weight_shift; };
   Rt rt;
   std::vector<std::int64_t> mirror_src;       // original sphere of mirror id N + m
   std::vector<unsigned char> mirror_mask;     // planes it is reflected across (bit k)
@@ -146,8 +153,7 @@ PowerDiagram compute_power_diagram(const std::vector<std::array<double, 3>>& cen
   std::vector<std::pair<WPoint, std::int64_t>> batch;
   batch.reserve(std::size_t(n) + std::size_t(n) / 4);
   for (std::int64_t i = 0; i < n; ++i)
-    batch.emplace_back(
-        WPoint(BPoint(centres[i][0], centres[i][1], centres[i][2]), radii[i] * radii[i]), i);
+    batch.emplace_back(WPoint(BPoint(centres[i][0], centres[i][1], centres[i][2]), weight(i)), i);
   double depth = spacing;
   bool bounded = false;
   for (int round = 0; round < 8 && !bounded; ++round, depth *= 2) {
@@ -177,7 +183,7 @@ PowerDiagram compute_power_diagram(const std::vector<std::array<double, 3>>& cen
             if (mask == 0 || (inserted[i] >> mask) & 1u) continue;
             inserted[i] |= std::uint64_t(1) << mask;
             if ((mask & (mask - 1)) == 0) own_wall[i] |= static_cast<unsigned char>(mask);
-            batch.emplace_back(WPoint(BPoint(q[0], q[1], q[2]), radii[i] * radii[i]),
+            batch.emplace_back(WPoint(BPoint(q[0], q[1], q[2]), weight(i)),
                                n + std::int64_t(mirror_src.size()));
             mirror_src.push_back(i);
             mirror_mask.push_back(static_cast<unsigned char>(mask));
@@ -284,7 +290,7 @@ PowerDiagram compute_power_diagram(const std::vector<std::array<double, 3>>& cen
     // Face plane: the power bisector, from the input (not from the rounded circumcentres).
     const P& ca = centres[ga];
     const P cb{other->point().x(), other->point().y(), other->point().z()};
-    const double wa = radii[ga] * radii[ga];
+    const double wa = weight(ga);
     const double wb = other->point().weight();
     const P ab = sub(cb, ca);
     const double len = std::sqrt(dot(ab, ab));
@@ -373,7 +379,7 @@ PowerDiagram compute_power_diagram(const std::vector<std::array<double, 3>>& cen
         poly.push_back(q);
       }
       const P& ci = centres[i];
-      const double wi = radii[i] * radii[i];
+      const double wi = weight(i);
       for (const Rt::Vertex_handle& v : neighbours) {
         const P cj{v->point().x(), v->point().y(), v->point().z()};
         const double wj = v->point().weight();
