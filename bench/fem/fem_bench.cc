@@ -1,0 +1,45 @@
+// Times the FEM solve at about a million DoFs (Q1): setup (mesh, DoFs, constraints, sparsity),
+// assembly, solve (ML setup + CG) and end to end, and prints one JSON line on rank 0.
+//   mpirun -np 2 fem_bench [COARSE_CELLS_PER_AXIS=17] [REFINEMENTS=2] [DEGREE=1] [SOLVER_TOL=1e-8]
+// The defaults give 68^3 cells, 985,527 DoFs. Bonded platens, no adaptivity: one solve of a
+// non-trivial field (a frictionless scene would be solved on its coarse mesh).
+#include <deal.II/base/mpi.h>
+
+#include <cstdio>
+#include <cstdlib>
+
+#include "fem/ucs_fem.h"
+
+int main(int argc, char** argv) {
+  dealii::Utilities::MPI::MPI_InitFinalize mpi(argc, argv, 1);
+  const int coarse = argc > 1 ? std::atoi(argv[1]) : 17;
+  const int refinements = argc > 2 ? std::atoi(argv[2]) : 2;
+  demfem::fem::FemParameters p;
+  p.box = {1, 1, 1};
+  p.E = 1e9;
+  p.nu = 0.3;
+  p.strain = 1e-3;
+  p.bonded_platens = true;
+  p.adaptive = false;
+  p.degree = argc > 3 ? std::atoi(argv[3]) : 1;
+  p.coarse_cells = {coarse, coarse, coarse};
+  p.initial_refinement = refinements;
+  p.solver_tolerance = argc > 4 ? std::atof(argv[4]) : 1e-8;
+  p.write_mesh_solution = false;
+  // A thousand sphere centres, as a scene would evaluate.
+  std::vector<std::array<double, 3>> points;
+  for (int i = 0; i < 10; ++i)
+    for (int j = 0; j < 10; ++j)
+      for (int k = 0; k < 10; ++k)
+        points.push_back({(i + 0.5) / 10, (j + 0.5) / 10, (k + 0.5) / 10});
+  const auto r = demfem::fem::solve_ucs(p, points, "");
+  if (dealii::Utilities::MPI::this_mpi_process(MPI_COMM_WORLD) == 0)
+    std::printf(
+        "{\"ranks\": %d, \"degree\": %d, \"dofs\": %lld, \"cells\": %lld, \"solver_tolerance\": "
+        "%g, \"cg_iterations\": %d, \"setup_s\": %.3f, \"assembly_s\": %.3f, \"solve_s\": %.3f, "
+        "\"amg_setup_s\": %.3f, \"total_s\": %.3f, \"dofs_per_s\": %.0f, \"E_macro\": %.9g}\n",
+        r.n_ranks, p.degree, r.dofs, r.cells, p.solver_tolerance, r.cg_iterations, r.setup_seconds,
+        r.assembly_seconds, r.solve_seconds, r.amg_setup_seconds, r.wall_seconds,
+        r.dofs / r.wall_seconds, r.E_macro);
+  return 0;
+}
