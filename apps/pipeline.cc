@@ -274,6 +274,7 @@ json run_dem_stage(const RunContext& ctx, const dem::Packing& packing) {
   mo.mass_scaling = s.dem.mass_scaling;
   mo.platens = s.load.platens == "bonded" ? dem::Platens::bonded : dem::Platens::frictionless;
   mo.face_tolerance = s.dem.face_tolerance;
+  mo.stress_relaxation = s.dem.stress_relaxation;
   const dem::Material material{s.material.E, s.material.nu, s.material.density};
   const std::size_t bond_count = bonds.size();
   const dem::UcsModel model =
@@ -319,6 +320,9 @@ json run_dem_stage(const RunContext& ctx, const dem::Packing& packing) {
   j["fundamental_omega"] = r.fundamental_omega;
   j["damping"] = r.damping;
   j["mass_scaling"] = s.dem.mass_scaling;
+  j["time_step_factor"] = s.dem.time_step_factor;
+  j["damping_ratio"] = s.dem.damping_ratio;
+  j["stress_relaxation"] = s.dem.stress_relaxation;
   j["solve_seconds"] = r.wall_seconds;
   j["bond_steps_per_second"] = r.bond_steps_per_second;
   if (!r.stable) {

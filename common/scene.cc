@@ -148,7 +148,7 @@ Scene parse_scene(const nlohmann::json& json, const std::string& source_path) {
     d.mass = r.choice("mass", {"sphere", "representative"}, "sphere");
     d.mass_scaling = r.number("mass_scaling", 1.0);
     positive(r, "mass_scaling", d.mass_scaling);
-    d.time_step_factor = r.number("time_step_factor", 0.4);
+    d.time_step_factor = r.number("time_step_factor", 0.3);
     positive(r, "time_step_factor", d.time_step_factor);
     d.damping_ratio = r.number("damping_ratio", 1.0);
     JsonReader::require(d.damping_ratio >= 0, r.key_path("damping_ratio"),
@@ -161,6 +161,10 @@ Scene parse_scene(const nlohmann::json& json, const std::string& source_path) {
     JsonReader::require(d.max_steps > 0, r.key_path("max_steps"),
                         "must be > 0, got " + std::to_string(d.max_steps));
     d.stability_study = r.boolean("stability_study", false);
+    d.stress_relaxation = r.number("stress_relaxation", 1.0);
+    JsonReader::require(d.stress_relaxation > 0 && d.stress_relaxation <= 1,
+                        r.key_path("stress_relaxation"),
+                        "must be in (0, 1], got " + format_value(d.stress_relaxation));
     r.finish();
   }
   // ν: the continuum needs −1 < ν < 0.5; beyond is only for the stability study.

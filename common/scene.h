@@ -51,10 +51,11 @@ struct Scene {
     std::string solver = "explicit";
     std::string mass = "sphere";  // sphere | representative
     double mass_scaling = 1.0;
-    double time_step_factor = 0.4, damping_ratio = 1.0, ramp_periods = 1.0;
+    double time_step_factor = 0.3, damping_ratio = 1.0, ramp_periods = 1.0;
     double tolerance = 1e-6;
     long max_steps = 200000;
     bool stability_study = false;
+    double stress_relaxation = 1.0;
   } dem;
 
   struct Load {

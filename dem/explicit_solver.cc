@@ -80,8 +80,14 @@ void evaluate_bond_forces(const UcsModel& model, DemState& state, double dt) {
       state.moment[j] += lj * nxt;
     }
   }
-  for (std::size_t s = 0; s < ns; ++s)
-    state.stress[s] = model.volume[s] > 0 ? (1.0 / model.volume[s]) * stress_sum[s] : SymTensor{};
+  // The lagged stress that feeds the next evaluation (Eqs. 6, 18), optionally relaxed: a
+  // fraction β of the new value (β = 1 is the paper's scheme). The static answer is the same.
+  const double beta = model.options.stress_relaxation;
+  for (std::size_t s = 0; s < ns; ++s) {
+    const SymTensor fresh =
+        model.volume[s] > 0 ? (1.0 / model.volume[s]) * stress_sum[s] : SymTensor{};
+    state.stress[s] = beta == 1.0 ? fresh : beta * fresh + (1.0 - beta) * state.stress[s];
+  }
 }
 
 double critical_time_step(const UcsModel& model) {
@@ -102,6 +108,14 @@ double critical_time_step(const UcsModel& model) {
     // rotation-only row sum.
     if (model.options.law.rotations)
       omega2 = std::max(omega2, 4.0 * rotational[s] / model.inertia[s]);
+  }
+  // The Poisson term stiffens the network from Young's modulus E towards the P-wave modulus
+  // M = E (1 − ν) / ((1 + ν)(1 − 2ν)) of the continuum it reproduces; the springs alone do not
+  // see that, so the bound is scaled by sqrt(M / E). It vanishes as ν → 0.5.
+  const double nu = model.material.nu;
+  if (model.options.law.poisson_term) {
+    const double ratio = nu < 0.5 ? (1 - nu) / ((1 + nu) * (1 - 2 * nu)) : 1e12;
+    omega2 *= std::max(1.0, ratio);
   }
   return omega2 > 0 ? 2.0 / std::sqrt(omega2) : 0.0;
 }

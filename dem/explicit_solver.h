@@ -13,7 +13,7 @@ namespace demfem::dem {
 
 struct ExplicitOptions {
   double strain = 1e-4;           // imposed compressive strain ε_z (shortening positive)
-  double time_step_factor = 0.4;  // dt = factor · critical estimate 2/ω_max (Gershgorin)
+  double time_step_factor = 0.3;  // dt = factor · critical estimate 2/ω_max (Gershgorin)
   double damping_ratio = 1.0;     // ζ of the fundamental mode: c = 2 ζ ω_0
   double ramp_periods = 1.0;      // ramp duration in fundamental periods 2π/ω_0
   double tolerance = 1e-6;        // unbalanced force ratio that ends the hold phase

@@ -31,6 +31,8 @@ struct ModelOptions {
   double mass_scaling = 1.0;  // uniform factor on every mass (reported)
   Platens platens = Platens::frictionless;
   double face_tolerance = 0.05;  // centre within tol * R of z = 0 / Lz: a platen sphere
+  // β in (0, 1]: the lagged sphere stress is relaxed, σ ← β σ_new + (1 − β) σ_old. 1 = literal.
+  double stress_relaxation = 1.0;
 };
 
 struct UcsModel {
