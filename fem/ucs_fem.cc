@@ -33,6 +33,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <memory>
 #include <sstream>
 
@@ -250,17 +251,23 @@ void UcsProblem::assemble_system() {
   const QGauss<dim> quadrature(fe_.degree + 1);
   FEValues<dim> fe_values(mapping_, fe_, quadrature, update_gradients | update_JxW_values);
   const unsigned int n = fe_.n_dofs_per_cell(), nq = quadrature.size();
-  FullMatrix<double> cell_matrix(n, n);
   Vector<double> cell_rhs(n);  // no body force: the load comes from the platen constraints
   std::vector<types::global_dof_index> dofs(n);
   std::vector<SymmetricTensor<2, dim>> eps(n);
   std::vector<double> div(n);
   const FEValuesExtractors::Vector u(0);
 
-  for (const auto& cell : dof_handler_.active_cell_iterators()) {
-    if (!cell->is_locally_owned()) continue;
+  // All coarse cells are the same axis-aligned cuboid, so every cell of one refinement level has
+  // the same stiffness matrix: compute it once per level (checked against the cell's extents)
+  // and the assembly is the scatter into the global matrix alone.
+  struct Cached {
+    std::array<double, dim> extent;
+    FullMatrix<double> matrix;
+  };
+  std::map<unsigned int, Cached> cache;
+  auto compute = [&](const DoFHandler<dim>::active_cell_iterator& cell, FullMatrix<double>& m) {
     fe_values.reinit(cell);
-    cell_matrix = 0;
+    m.reinit(n, n);
     for (unsigned int q = 0; q < nq; ++q) {
       for (unsigned int i = 0; i < n; ++i) {
         eps[i] = fe_values[u].symmetric_gradient(i, q);
@@ -269,12 +276,30 @@ void UcsProblem::assemble_system() {
       const double w = fe_values.JxW(q);
       for (unsigned int i = 0; i < n; ++i)
         for (unsigned int j = 0; j <= i; ++j)
-          cell_matrix(i, j) += (lambda_ * div[i] * div[j] + 2 * mu_ * (eps[i] * eps[j])) * w;
+          m(i, j) += (lambda_ * div[i] * div[j] + 2 * mu_ * (eps[i] * eps[j])) * w;
     }
     for (unsigned int i = 0; i < n; ++i)
-      for (unsigned int j = i + 1; j < n; ++j) cell_matrix(i, j) = cell_matrix(j, i);
+      for (unsigned int j = i + 1; j < n; ++j) m(i, j) = m(j, i);
+  };
+  FullMatrix<double> odd_cell;
+  for (const auto& cell : dof_handler_.active_cell_iterators()) {
+    if (!cell->is_locally_owned()) continue;
+    std::array<double, dim> extent;
+    for (int d = 0; d < dim; ++d) extent[d] = cell->extent_in_direction(d);
+    auto it = cache.find(cell->level());
+    if (it == cache.end()) {
+      it = cache.emplace(cell->level(), Cached{extent, FullMatrix<double>()}).first;
+      compute(cell, it->second.matrix);
+    }
+    const FullMatrix<double>* cell_matrix = &it->second.matrix;
+    for (int d = 0; d < dim; ++d)
+      if (std::abs(extent[d] - it->second.extent[d]) > 1e-10 * it->second.extent[d]) {
+        compute(cell, odd_cell);  // not the level's shape (cannot happen with our meshes)
+        cell_matrix = &odd_cell;
+        break;
+      }
     cell->get_dof_indices(dofs);
-    constraints_.distribute_local_to_global(cell_matrix, cell_rhs, dofs, matrix_, rhs_);
+    constraints_.distribute_local_to_global(*cell_matrix, cell_rhs, dofs, matrix_, rhs_);
   }
   matrix_.compress(VectorOperation::add);
   rhs_.compress(VectorOperation::add);
