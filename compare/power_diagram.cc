@@ -241,6 +241,10 @@ PowerDiagram compute_power_diagram(const std::vector<std::array<double, 3>>& cen
     }
   }
 
+  std::vector<char> needs_clip(n, 0);
+  for (std::int64_t i = 0; i < n; ++i)
+    for (int k = 0; k < 6; ++k) needs_clip[i] |= reach[i][k] < -eps;
+
   d.cell_volume.assign(n, 0.0);
   d.wall_area.assign(n, 0.0);
   d.face_area.assign(n, 0.0);
@@ -277,12 +281,16 @@ PowerDiagram compute_power_diagram(const std::vector<std::array<double, 3>>& cen
       ++unbounded_faces;
       return;
     }
-    double lowest[6] = {0, 0, 0, 0, 0, 0};
-    for (const P& q : poly)
-      for (int k = 0; k < 6; ++k) lowest[k] = std::min(lowest[k], inside_distance(q, k, box));
-    for (int k = 0; k < 6; ++k)
-      if (k != wall_plane && lowest[k] < -eps)
-        clip(poly, scratch, eps, [&](const P& q) { return inside_distance(q, k, box); });
+    // The face's vertices are vertices of ga's cell: if that cell stays inside the box (the
+    // common case), so does the face and there is nothing to clip.
+    if (needs_clip[ga]) {
+      double lowest[6] = {0, 0, 0, 0, 0, 0};
+      for (const P& q : poly)
+        for (int k = 0; k < 6; ++k) lowest[k] = std::min(lowest[k], inside_distance(q, k, box));
+      for (int k = 0; k < 6; ++k)
+        if (k != wall_plane && lowest[k] < -eps)
+          clip(poly, scratch, eps, [&](const P& q) { return inside_distance(q, k, box); });
+    }
     if (poly.size() < 3) {
       if (b_real) ++d.dropped_faces;
       return;
@@ -320,9 +328,11 @@ PowerDiagram compute_power_diagram(const std::vector<std::array<double, 3>>& cen
   // and than CGAL's incident_cells, which sets and then clears a flag in every cell it visits.
   std::vector<std::int64_t> stamp(std::size_t(n) + mirror_src.size(), -1);
   std::vector<Rt::Cell_handle> around;
-  for (std::int64_t i = 0; i < n; ++i) {
-    if (d.hidden[i]) continue;
-    const Rt::Vertex_handle v = vertex[i];
+  // Vertices in container order, which is CGAL's spatially sorted insertion order: neighbouring
+  // spheres' cells are then close in memory, whatever the order of the input.
+  for (auto v = rt.finite_vertices_begin(); v != rt.finite_vertices_end(); ++v) {
+    const std::int64_t i = v->info();
+    if (i >= n) continue;
     around.clear();
     around.push_back(v->cell());
     v->cell()->info().stamp = i;

@@ -81,6 +81,8 @@ TEST(PowerDiagram, SimpleCubicFacesHalvesAndQuarters) {
   }
   EXPECT_GT(halves, 0);
   EXPECT_GT(quarters, 0);
+  // The lattice is degenerate: CGAL makes diagonal Delaunay edges whose duals have zero area.
+  EXPECT_GT(d.dropped_faces, 0);
   for (std::size_t i = 0; i < p.size(); ++i) {
     double volume = h * h * h, wall = 0;
     for (int k = 0; k < 3; ++k)
