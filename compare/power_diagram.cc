@@ -94,11 +94,36 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-}  // namespace
+// If every centre and every box side is, to 1e-12 relative, an integer multiple (below 2^20) of
+// one step g, returns g; otherwise 0. The step is the smallest gap between distinct coordinates.
+double lattice_step(const std::vector<std::array<double, 3>>& centres,
+                    const std::array<double, 3>& box) {
+  double g = 0;
+  std::vector<double> x(centres.size());
+  for (int a = 0; a < 3; ++a) {
+    for (std::size_t i = 0; i < centres.size(); ++i) x[i] = centres[i][a];
+    std::sort(x.begin(), x.end());
+    for (std::size_t i = 1; i < x.size(); ++i) {
+      const double gap = x[i] - x[i - 1];
+      if (gap > 1e-9 * box[a] && (g == 0 || gap < g)) g = gap;
+    }
+  }
+  if (!(g > 0)) return 0;
+  auto on_grid = [g](double c) {
+    const double m = std::round(c / g);
+    return m >= 0 && m < double(1 << 20) && std::abs(c - m * g) <= 1e-12 * g;
+  };
+  for (int a = 0; a < 3; ++a)
+    if (!on_grid(box[a])) return 0;
+  for (const auto& c : centres)
+    for (int a = 0; a < 3; ++a)
+      if (!on_grid(c[a])) return 0;
+  return g;
+}
 
-PowerDiagram compute_power_diagram(const std::vector<std::array<double, 3>>& centres,
-                                   const std::vector<double>& radii, std::array<double, 3> box,
-                                   double zero_face_tolerance) {
+PowerDiagram compute_unscaled(const std::vector<std::array<double, 3>>& centres,
+                              const std::vector<double>& radii, std::array<double, 3> box,
+                              double zero_face_tolerance) {
   const auto t_start = std::chrono::steady_clock::now();
   const std::int64_t n = static_cast<std::int64_t>(centres.size());
   if (radii.size() != centres.size())
@@ -435,6 +460,39 @@ PowerDiagram compute_power_diagram(const std::vector<std::array<double, 3>>& cen
   }
   d.diagnostics = diag.str();
   if (!d.diagnostics.empty()) d.diagnostics.resize(d.diagnostics.size() - 2);
+  d.wall_seconds = seconds_since(t_start);
+  return d;
+}
+
+}  // namespace
+
+PowerDiagram compute_power_diagram(const std::vector<std::array<double, 3>>& centres,
+                                   const std::vector<double>& radii, std::array<double, 3> box,
+                                   double zero_face_tolerance) {
+  const auto t_start = std::chrono::steady_clock::now();
+  if (radii.size() != centres.size() || centres.empty())
+    return compute_unscaled(centres, radii, box, zero_face_tolerance);  // it reports the error
+  // Lattices: in units of the lattice step the centres are small integers, so every degenerate
+  // (cospherical) power test is computed exactly by CGAL's interval filter and decided by its
+  // symbolic perturbation, instead of falling back to multiprecision on the round-off of
+  // i * 0.01. The result is the diagram of the exact lattice (within 1e-12 of the input).
+  const double g = lattice_step(centres, box);
+  if (g == 0) return compute_unscaled(centres, radii, box, zero_face_tolerance);
+  std::vector<std::array<double, 3>> snapped(centres.size());
+  for (std::size_t i = 0; i < centres.size(); ++i)
+    for (int a = 0; a < 3; ++a) snapped[i][a] = std::round(centres[i][a] / g);
+  std::vector<double> scaled_radii(radii.size());
+  for (std::size_t i = 0; i < radii.size(); ++i) scaled_radii[i] = radii[i] / g;
+  std::array<double, 3> scaled_box;
+  for (int a = 0; a < 3; ++a) scaled_box[a] = std::round(box[a] / g);
+  PowerDiagram d = compute_unscaled(snapped, scaled_radii, scaled_box, zero_face_tolerance);
+  const double g2 = g * g, g3 = g2 * g;
+  for (PowerFace& f : d.faces) f.area *= g2;
+  for (double& v : d.cell_volume) v *= g3;
+  for (double& w : d.wall_area) w *= g2;
+  for (double& w : d.face_area) w *= g2;
+  d.box = box;
+  d.lattice_step = g;
   d.wall_seconds = seconds_since(t_start);
   return d;
 }

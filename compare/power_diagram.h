@@ -41,9 +41,12 @@ struct PowerDiagram {
   std::int64_t mirror_count = 0;   // mirror spheres inserted beyond the box faces
   std::int64_t dropped_faces = 0;  // real-real Delaunay edges whose dual is below tolerance
   std::int64_t cut_cells = 0;      // cells clipped by a box plane (centres on a face)
-  double build_seconds = 0;        // regular triangulation (including mirrors)
-  double area_seconds = 0;         // dual polygons, clipping, areas, volumes
-  double wall_seconds = 0;         // total
+  // Non-zero when the centres form a lattice of this step (to 1e-12): the diagram was then built
+  // in lattice units, where CGAL decides the degenerate tests fast and exactly (docs/areas.md).
+  double lattice_step = 0;
+  double build_seconds = 0;  // regular triangulation (including mirrors)
+  double area_seconds = 0;   // dual polygons, clipping, areas, volumes
+  double wall_seconds = 0;   // total
 };
 
 // `centres` must lie in the box (a centre on a face is allowed and common: lattices); `radii` > 0.

@@ -83,6 +83,7 @@ TEST(PowerDiagram, SimpleCubicFacesHalvesAndQuarters) {
   EXPECT_GT(quarters, 0);
   // The lattice is degenerate: CGAL makes diagonal Delaunay edges whose duals have zero area.
   EXPECT_GT(d.dropped_faces, 0);
+  EXPECT_NEAR(d.lattice_step, h, 1e-15);  // built in lattice units
   for (std::size_t i = 0; i < p.size(); ++i) {
     double volume = h * h * h, wall = 0;
     for (int k = 0; k < 3; ++k)
@@ -92,6 +93,37 @@ TEST(PowerDiagram, SimpleCubicFacesHalvesAndQuarters) {
     EXPECT_NEAR(d.cell_volume[i], volume, 1e-12 * h * h * h) << i;
     EXPECT_NEAR(d.wall_area[i], wall, 1e-12 * h * h) << i;
   }
+}
+
+// The same lattice off its grid (one sphere nudged by 1e-6 d) takes the general path, where the
+// near-degenerate tests go to CGAL's multiprecision fallback: faces away from the nudged sphere
+// are still exact, halves and quarters included.
+TEST(PowerDiagram, SimpleCubicOffGridGeneralPath) {
+  const double h = 0.01;
+  dem::Packing p = dem::cartesian_packing({{0.04, 0.03, 0.05}}, h, h);
+  std::size_t nudged = 0;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    if (std::abs(p.position[i].x - 0.02) < 1e-9 && std::abs(p.position[i].y - 0.01) < 1e-9 &&
+        std::abs(p.position[i].z - 0.02) < 1e-9)
+      nudged = i;
+  p.position[nudged].x += 1e-6 * h;
+  const PowerDiagram d = compute_power_diagram(centres_of(p), p.radius, box_of(p));
+  expect_invariants(d, 1e-12);
+  EXPECT_EQ(d.lattice_step, 0);
+  int checked = 0;
+  for (const PowerFace& f : d.faces) {
+    const Vec3 a = p.position[f.i], b = p.position[f.j], c = p.position[nudged];
+    const Vec3 u = a - c, v = b - c;
+    if (std::sqrt(u.x * u.x + u.y * u.y + u.z * u.z) < 1.5 * h ||
+        std::sqrt(v.x * v.x + v.y * v.y + v.z * v.z) < 1.5 * h)
+      continue;
+    double expected = h * h;
+    for (int k = 0; k < 3; ++k)
+      if (std::abs(a[k] - b[k]) < 0.5 * h && on_face(a[k], p.box.size[k])) expected *= 0.5;
+    EXPECT_NEAR(f.area, expected, 1e-11 * h * h) << f.i << "-" << f.j;
+    ++checked;
+  }
+  EXPECT_GT(checked, 100);
 }
 
 // Body-centred cubic: interior cells are truncated octahedra of edge e = a / (2 sqrt 2), with
@@ -170,6 +202,7 @@ TEST(PowerDiagram, RandomPackingInvariants) {
     const RandomPacking r = random_packing(3000, {{1.0, 1.3, 0.7}}, seed);
     const PowerDiagram d = compute_power_diagram(r.centres, r.radii, r.box);
     expect_invariants(d, 1e-10);
+    EXPECT_EQ(d.lattice_step, 0);
     EXPECT_GT(d.cut_cells, 0);
     double total_wall = 0;
     for (std::size_t i = 0; i < r.radii.size(); ++i) {
@@ -198,6 +231,7 @@ TEST(PowerDiagram, JitteredPackingMatchesItsOwnSymmetry) {
   const PowerDiagram d = compute_power_diagram(c, radii, {{1, 1, 1}});
   expect_invariants(d, 1e-10);
   EXPECT_EQ(d.hidden_count, 0);
+  EXPECT_EQ(d.lattice_step, 0);
   // Mirroring the packing in x must mirror the diagram: same faces, same areas.
   Centres m = c;
   for (auto& x : m) x[0] = 1 - x[0];
