@@ -75,11 +75,22 @@ void run(benchmark::State& state, const Input& in) {
   state.counters["volume_err"] = d.volume_error;
   state.counters["wall_err"] = d.wall_area_error;
   state.counters["ok"] = d.invariants_ok ? 1 : 0;
+  state.counters["lattice_step"] = d.lattice_step;
 }
 
 void BM_Cartesian132651(benchmark::State& state) {
   static const Input in =
       from_packing(demfem::dem::cartesian_packing({{0.5, 0.5, 0.5}}, 0.01, 0.01));
+  run(state, in);
+}
+// The same cube with one centre nudged by 1e-6 d: no longer on a grid, so it takes the general
+// path, where CGAL decides the near-degenerate tests in multiprecision (docs/areas.md).
+void BM_CartesianOffGrid132651(benchmark::State& state) {
+  static const Input in = [] {
+    Input i = from_packing(demfem::dem::cartesian_packing({{0.5, 0.5, 0.5}}, 0.01, 0.01));
+    i.centres[i.centres.size() / 2][0] += 1e-8;
+    return i;
+  }();
   run(state, in);
 }
 void BM_Staggered33201(benchmark::State& state) {
@@ -97,6 +108,7 @@ void BM_Jittered103823(benchmark::State& state) {
 }
 
 BENCHMARK(BM_Cartesian132651)->Unit(benchmark::kSecond)->Iterations(2);
+BENCHMARK(BM_CartesianOffGrid132651)->Unit(benchmark::kSecond)->Iterations(2);
 BENCHMARK(BM_Staggered33201)->Unit(benchmark::kSecond)->Iterations(2);
 BENCHMARK(BM_Random100k)->Unit(benchmark::kSecond)->Iterations(2);
 BENCHMARK(BM_Jittered103823)->Unit(benchmark::kSecond)->Iterations(2);
