@@ -275,6 +275,9 @@ json run_dem_stage(const RunContext& ctx, const dem::Packing& packing) {
   mo.platens = s.load.platens == "bonded" ? dem::Platens::bonded : dem::Platens::frictionless;
   mo.face_tolerance = s.dem.face_tolerance;
   mo.stress_relaxation = s.dem.stress_relaxation;
+  mo.stress_estimate = s.dem.stress_estimate == "fabric"
+                           ? dem::ModelOptions::StressEstimate::fabric
+                           : dem::ModelOptions::StressEstimate::volume;
   const dem::Material material{s.material.E, s.material.nu, s.material.density};
   const std::size_t bond_count = bonds.size();
   const dem::UcsModel model =
@@ -323,6 +326,7 @@ json run_dem_stage(const RunContext& ctx, const dem::Packing& packing) {
   j["time_step_factor"] = s.dem.time_step_factor;
   j["damping_ratio"] = s.dem.damping_ratio;
   j["stress_relaxation"] = s.dem.stress_relaxation;
+  j["stress_estimate"] = s.dem.stress_estimate;
   j["solve_seconds"] = r.wall_seconds;
   j["bond_steps_per_second"] = r.bond_steps_per_second;
   if (!r.stable) {

@@ -161,6 +161,7 @@ Scene parse_scene(const nlohmann::json& json, const std::string& source_path) {
     JsonReader::require(d.max_steps > 0, r.key_path("max_steps"),
                         "must be > 0, got " + std::to_string(d.max_steps));
     d.stability_study = r.boolean("stability_study", false);
+    d.stress_estimate = r.choice("stress_estimate", {"volume", "fabric"}, "volume");
     d.stress_relaxation = r.number("stress_relaxation", 1.0);
     JsonReader::require(d.stress_relaxation > 0 && d.stress_relaxation <= 1,
                         r.key_path("stress_relaxation"),

@@ -56,6 +56,7 @@ struct Scene {
     long max_steps = 200000;
     bool stability_study = false;
     double stress_relaxation = 1.0;
+    std::string stress_estimate = "volume";  // volume | fabric
   } dem;
 
   struct Load {

@@ -33,6 +33,33 @@ UcsModel make_ucs_model(Packing packing, BondList bonds, std::vector<double> are
     m.volume[i] += volume_contribution(areas[b], m.branch_i[b]);
     m.volume[j] += volume_contribution(areas[b], m.branch_j[b]);
   }
+  if (options.stress_estimate == ModelOptions::StressEstimate::fabric) {
+    std::vector<SymTensor> fabric(ns);
+    for (std::size_t b = 0; b < nb; ++b) {
+      const Vec3 n = (1.0 / bonds.initial_length[b]) * m.offset0[b];
+      const SymTensor nn = symmetric_outer(n, n);
+      fabric[bonds.i[b]] += (areas[b] * m.branch_i[b]) * nn;
+      fabric[bonds.j[b]] += (areas[b] * m.branch_j[b]) * nn;
+    }
+    m.inverse_fabric.resize(ns);
+    for (std::size_t s = 0; s < ns; ++s) {
+      const SymTensor& f = fabric[s];
+      const double a = f.xx, b = f.xy, c = f.xz, d = f.yy, e = f.yz, g = f.zz;
+      const double det = a * (d * g - e * e) - b * (b * g - e * c) + c * (b * e - d * c);
+      // A sphere whose bonds barely span 3D (det below 5 % of the isotropic value, e.g. one or two
+      // bonds) falls back to the Eq. 11 volume: its inverse fabric would amplify the feedback.
+      const double scale = std::pow(std::abs(a + d + g) / 3.0, 3);
+      if (!(det > 0.05 * scale)) {
+        const double v = m.volume[s] > 0 ? 1.0 / m.volume[s] : 0.0;
+        m.inverse_fabric[s] = {v, 0, 0, 0, v, 0, 0, 0, v};
+        continue;
+      }
+      const double k = 1.0 / det;
+      m.inverse_fabric[s] = {k * (d * g - e * e), k * (c * e - b * g), k * (b * e - c * d),
+                             k * (c * e - b * g), k * (a * g - c * c), k * (b * c - a * e),
+                             k * (b * e - c * d), k * (b * c - a * e), k * (a * d - b * b)};
+    }
+  }
   constexpr double pi = 3.14159265358979323846;
   m.mass.resize(ns);
   m.inertia.resize(ns);

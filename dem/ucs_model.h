@@ -1,6 +1,7 @@
 // A bonded-DEM specimen ready to solve: packing, bonds, areas, stiffnesses, masses, platens.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -33,6 +34,9 @@ struct ModelOptions {
   double face_tolerance = 0.05;  // centre within tol * R of z = 0 / Lz: a platen sphere
   // β in (0, 1]: the lagged sphere stress is relaxed, σ ← β σ_new + (1 − β) σ_old. 1 = literal.
   double stress_relaxation = 1.0;
+  // volume: Eq. 10 with V of Eq. 11 (the paper). fabric: (Σ A|l| n⊗n)⁻¹ Σ l⊗F, which recovers
+  // the stress s exactly whenever every bond carries A s n, whatever the cell's shape.
+  enum class StressEstimate { volume, fabric } stress_estimate = StressEstimate::volume;
 };
 
 struct UcsModel {
@@ -45,7 +49,8 @@ struct UcsModel {
   std::vector<double> branch_i, branch_j;  // |l| from each centre to the contact point
   std::vector<Vec3> offset0;               // X0_j − X0_i
   // per sphere
-  std::vector<double> volume;  // Eq. 11
+  std::vector<double> volume;                         // Eq. 11
+  std::vector<std::array<double, 9>> inverse_fabric;  // (Σ A|l| n⊗n)⁻¹ per sphere (fabric)
   std::vector<double> mass, inertia;
   std::vector<std::int8_t> platen;  // −1 bottom, +1 top, 0 free
   std::vector<int> coordination;
