@@ -146,7 +146,8 @@ int main(int argc, char** argv) {
        << ", nu_macro = " << fmt("%.6f", reference.nu) << ").\n\n";
     auto table = [&](const std::vector<demfem::fem::ConvergenceRow>& rows,
                      const std::vector<FemResult>& results) {
-      md << "| cycle / level | DoFs (octant) | cells | E_macro/E | dE (change) | du (change) | ds (change) "
+      md << "| cycle / level | DoFs (octant) | cells | E_macro/E | dE (change) | du (change) | ds "
+            "(change) "
             "| E error vs ref | u error vs ref | CG its | s |\n"
          << "|---|---|---|---|---|---|---|---|---|---|---|\n";
       for (std::size_t c = 0; c < rows.size(); ++c) {

@@ -18,6 +18,7 @@ namespace {
 // the FEM stage) and is accepted here so that one validation covers the whole section.
 const std::vector<std::string> known_keys = {"enabled",
                                              "degree",
+                                             "amg_smoothed_aggregation",
                                              "initial_refinement",
                                              "adaptive",
                                              "tolerance",
@@ -155,6 +156,8 @@ FemParameters fem_parameters_from_json(const nlohmann::json& section, std::array
   p.max_dofs = get_integer(section, "max_dofs", p.max_dofs);
   p.write_mesh_solution = get_bool(section, "write_mesh_solution", p.write_mesh_solution);
   p.verbose = get_bool(section, "verbose", p.verbose);
+  p.amg_smoothed_aggregation =
+      get_bool(section, "amg_smoothed_aggregation", p.amg_smoothed_aggregation);
   // Range checks on the ranged integers before narrowing could wrap: re-read as long long.
   for (const char* key : {"degree", "initial_refinement", "max_cycles", "solver_max_iterations"})
     if (section.contains(key)) {

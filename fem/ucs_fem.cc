@@ -315,6 +315,7 @@ void UcsProblem::solve() {
   amg_data.higher_order_elements = fe_.degree > 1;
   amg_data.smoother_sweeps = 2;
   amg_data.aggregation_threshold = 0.02;
+
   DoFTools::extract_constant_modes(dof_handler_, ComponentMask(dim, true), amg_data.constant_modes);
   Teuchos::ParameterList ml_list;
   std::unique_ptr<Epetra_MultiVector> translations;
@@ -345,6 +346,10 @@ void UcsProblem::solve() {
   ml_list.set("null space: type", "pre-computed");
   ml_list.set("null space: dimension", modes.NumVectors());
   ml_list.set("null space: vectors", modes.Values());
+  // Plain (unsmoothed) aggregation by default: measured here (107k and 986k Q1 DoFs) it builds
+  // the hierarchy 3-8x faster than smoothed aggregation, whose six-mode coarse operators are
+  // dense (330 entries a row), for about twice the CG iterations: 2-3x less solve time overall.
+  if (!p_.amg_smoothed_aggregation) ml_list.set("aggregation: damping factor", 0.0);
   TrilinosWrappers::PreconditionAMG amg;
   amg.initialize(matrix_, ml_list);
   result_.amg_setup_seconds += now() - amg_start;
@@ -557,8 +562,14 @@ FemResult UcsProblem::run(const std::string& output_dir) {
     row.cycle = cycle;
     row.dofs = static_cast<long long>(dof_handler_.n_dofs());
     row.cells = static_cast<long long>(triangulation_.n_global_active_cells());
-    postprocess(row);
-    evaluate_at_points();
+    {
+      PhaseTimer timer(comm_, result_.postprocess_seconds);
+      postprocess(row);
+    }
+    {
+      PhaseTimer timer(comm_, result_.evaluation_seconds);
+      evaluate_at_points();
+    }
     row.cg_iterations = result_.cg_iterations;
     if (cycle > 0) {
       const double E_old = result_.convergence.back().E_macro;

@@ -31,10 +31,11 @@ struct FemParameters {
   // Coarse cells per axis before the global refinements; 0 = automatic (near-cubic cells, an even
   // count on x and y so that the centre axis carries mesh vertices for the rollers).
   std::array<int, 3> coarse_cells{0, 0, 0};
-  double refine_fraction = 0.3;     // fraction of cells (by count) refined per adaptive cycle
-  long long max_dofs = 4'000'000;   // adaptivity stops (not converged) before exceeding this
-  bool write_mesh_solution = true;  // fem_mesh.h5 + fem_mesh.xdmf when output_dir is given
-  bool verbose = false;             // one line per cycle on rank 0 (stdout)
+  double refine_fraction = 0.3;           // fraction of cells (by count) refined per adaptive cycle
+  long long max_dofs = 4'000'000;         // adaptivity stops (not converged) before exceeding this
+  bool write_mesh_solution = true;        // fem_mesh.h5 + fem_mesh.xdmf when output_dir is given
+  bool verbose = false;                   // one line per cycle on rank 0 (stdout)
+  bool amg_smoothed_aggregation = false;  // ML smoothed (true) or plain (false) aggregation
 };
 
 struct ConvergenceRow {
@@ -60,11 +61,13 @@ struct FemResult {
   // row-major; stress is tension-positive.
   std::vector<std::array<double, 3>> displacement;
   std::vector<std::array<double, 9>> strain, stress;
-  // Timings summed over cycles (seconds, rank 0's clock).
+  // Timings summed over cycles (seconds, between barriers: the slowest rank's).
   double setup_seconds = 0, assembly_seconds = 0, solve_seconds = 0, output_seconds = 0;
-  double amg_setup_seconds = 0;  // part of solve_seconds
-  int cg_iterations = 0;         // of the last solve
-  double cg_residual = 0;        // final relative residual of the last solve
+  double amg_setup_seconds = 0;    // part of solve_seconds
+  double postprocess_seconds = 0;  // E_macro, nu (energy and face integrals)
+  double evaluation_seconds = 0;   // locating the points and evaluating the field there
+  int cg_iterations = 0;           // of the last solve
+  double cg_residual = 0;          // final relative residual of the last solve
   int n_ranks = 1;
 };
 

@@ -1,6 +1,7 @@
 // Times the FEM solve at about a million DoFs (Q1): setup (mesh, DoFs, constraints, sparsity),
 // assembly, solve (ML setup + CG) and end to end, and prints one JSON line on rank 0.
 //   mpirun -np 2 fem_bench [COARSE_CELLS_PER_AXIS=17] [REFINEMENTS=2] [DEGREE=1] [SOLVER_TOL=1e-8]
+//   [SMOOTHED=0]
 // The defaults give 68^3 cells, 985,527 DoFs. Bonded platens, no adaptivity: one solve of a
 // non-trivial field (a frictionless scene would be solved on its coarse mesh).
 #include <deal.II/base/mpi.h>
@@ -26,6 +27,7 @@ int main(int argc, char** argv) {
   p.initial_refinement = refinements;
   p.solver_tolerance = argc > 4 ? std::atof(argv[4]) : 1e-8;
   p.write_mesh_solution = false;
+  p.amg_smoothed_aggregation = argc > 5 && std::atoi(argv[5]) != 0;
   // A thousand sphere centres, as a scene would evaluate.
   std::vector<std::array<double, 3>> points;
   for (int i = 0; i < 10; ++i)
@@ -37,9 +39,10 @@ int main(int argc, char** argv) {
     std::printf(
         "{\"ranks\": %d, \"degree\": %d, \"dofs\": %lld, \"cells\": %lld, \"solver_tolerance\": "
         "%g, \"cg_iterations\": %d, \"setup_s\": %.3f, \"assembly_s\": %.3f, \"solve_s\": %.3f, "
-        "\"amg_setup_s\": %.3f, \"total_s\": %.3f, \"dofs_per_s\": %.0f, \"E_macro\": %.9g}\n",
+        "\"amg_setup_s\": %.3f, \"postprocess_s\": %.3f, \"evaluation_s\": %.3f, \"total_s\": "
+        "%.3f, \"dofs_per_s\": %.0f, \"E_macro\": %.9g}\n",
         r.n_ranks, p.degree, r.dofs, r.cells, p.solver_tolerance, r.cg_iterations, r.setup_seconds,
-        r.assembly_seconds, r.solve_seconds, r.amg_setup_seconds, r.wall_seconds,
-        r.dofs / r.wall_seconds, r.E_macro);
+        r.assembly_seconds, r.solve_seconds, r.amg_setup_seconds, r.postprocess_seconds,
+        r.evaluation_seconds, r.wall_seconds, r.dofs / r.wall_seconds, r.E_macro);
   return 0;
 }

@@ -54,7 +54,8 @@ TEST(Parameters, EveryKeyIsRead) {
                         {"refine_fraction", 0.2},
                         {"max_dofs", 100000},
                         {"write_mesh_solution", false},
-                        {"verbose", true}});
+                        {"verbose", true},
+                        {"amg_smoothed_aggregation", true}});
   EXPECT_EQ(p.degree, 2);
   EXPECT_EQ(p.initial_refinement, 3);
   EXPECT_FALSE(p.adaptive);
@@ -68,6 +69,7 @@ TEST(Parameters, EveryKeyIsRead) {
   EXPECT_EQ(p.max_dofs, 100000);
   EXPECT_FALSE(p.write_mesh_solution);
   EXPECT_TRUE(p.verbose);
+  EXPECT_TRUE(p.amg_smoothed_aggregation);
 }
 
 TEST(Parameters, MisspelledKeySuggestsTheNearest) {
