@@ -1,13 +1,15 @@
 // Times the FEM solve at about a million DoFs (Q1): setup (mesh, DoFs, constraints, sparsity),
 // assembly, solve (ML setup + CG) and end to end, and prints one JSON line on rank 0.
 //   mpirun -np 2 fem_bench [COARSE_CELLS_PER_AXIS=17] [REFINEMENTS=2] [DEGREE=1] [SOLVER_TOL=1e-8]
-//   [SMOOTHED=0]
+//   [SMOOTHED=0] [random|lattice]
 // The defaults give 68^3 cells, 985,527 DoFs. Bonded platens, no adaptivity: one solve of a
 // non-trivial field (a frictionless scene would be solved on its coarse mesh).
 #include <deal.II/base/mpi.h>
 
 #include <cstdio>
 #include <cstdlib>
+#include <random>
+#include <string>
 
 #include "fem/ucs_fem.h"
 
@@ -28,12 +30,20 @@ int main(int argc, char** argv) {
   p.solver_tolerance = argc > 4 ? std::atof(argv[4]) : 1e-8;
   p.write_mesh_solution = false;
   p.amg_smoothed_aggregation = argc > 5 && std::atoi(argv[5]) != 0;
-  // A thousand sphere centres, as a scene would evaluate.
+  // A thousand sphere centres: random (as in a random packing) by default, or a 10^3 lattice,
+  // whose centres at 0.25 and 0.75 lie on element faces; such points make deal.II 9.4's
+  // RemotePointEvaluation look for all adjacent cells by a scan over every cell
+  // (GridTools::find_cells_adjacent_to_vertex), which costs seconds at this size.
+  const bool lattice = argc > 6 && std::string(argv[6]) == "lattice";
   std::vector<std::array<double, 3>> points;
+  std::mt19937 rng(1);
+  std::uniform_real_distribution<double> unit(0.02, 0.98);
   for (int i = 0; i < 10; ++i)
     for (int j = 0; j < 10; ++j)
       for (int k = 0; k < 10; ++k)
-        points.push_back({(i + 0.5) / 10, (j + 0.5) / 10, (k + 0.5) / 10});
+        points.push_back(lattice
+                             ? std::array<double, 3>{(i + 0.5) / 10, (j + 0.5) / 10, (k + 0.5) / 10}
+                             : std::array<double, 3>{unit(rng), unit(rng), unit(rng)});
   const auto r = demfem::fem::solve_ucs(p, points, "");
   if (dealii::Utilities::MPI::this_mpi_process(MPI_COMM_WORLD) == 0)
     std::printf(
