@@ -17,11 +17,12 @@
 #include <deal.II/fe/mapping_q.h>
 #include <deal.II/grid/grid_generator.h>
 #include <deal.II/lac/affine_constraints.h>
+#include <deal.II/lac/dynamic_sparsity_pattern.h>
 #include <deal.II/lac/solver_cg.h>
 #include <deal.II/lac/solver_control.h>
+#include <deal.II/lac/sparsity_tools.h>
 #include <deal.II/lac/trilinos_precondition.h>
 #include <deal.II/lac/trilinos_sparse_matrix.h>
-#include <deal.II/lac/trilinos_sparsity_pattern.h>
 #include <deal.II/lac/trilinos_vector.h>
 #include <deal.II/numerics/data_out.h>
 #include <deal.II/numerics/error_estimator.h>
@@ -236,11 +237,12 @@ void UcsProblem::setup_system() {
   }
   constraints_.close();
 
-  TrilinosWrappers::SparsityPattern sparsity(owned_, owned_, relevant_, comm_);
-  DoFTools::make_sparsity_pattern(dof_handler_, sparsity, constraints_, false,
-                                  Utilities::MPI::this_mpi_process(comm_));
-  sparsity.compress();
-  matrix_.reinit(sparsity);
+  // deal.II's own sparsity pattern, then one hand-over to Epetra (step-40): inserting into an
+  // Epetra graph entry by entry is the slower path.
+  DynamicSparsityPattern sparsity(relevant_);
+  DoFTools::make_sparsity_pattern(dof_handler_, sparsity, constraints_, false);
+  SparsityTools::distribute_sparsity_pattern(sparsity, owned_, comm_, relevant_);
+  matrix_.reinit(owned_, owned_, sparsity, comm_);
   rhs_.reinit(owned_, comm_);
   solution_.reinit(owned_, comm_);
   ghosted_.reinit(owned_, relevant_, comm_);
