@@ -85,7 +85,7 @@ long long get_integer(const nlohmann::json& section, const std::string& key, lon
 void validate(const FemParameters& p) {
   for (int d = 0; d < 3; ++d)
     if (!(p.box[d] > 0) || !std::isfinite(p.box[d]))
-      throw InputError("specimen.box", "every box length must be positive and finite");
+      throw InputError("specimen.size", "every box length must be positive and finite");
   if (!(p.E > 0) || !std::isfinite(p.E))
     throw InputError("material.E", "Young's modulus must be positive");
   if (!(p.nu > -1 && p.nu < 0.5))
