@@ -137,6 +137,9 @@ void write_dem_fields(const std::string& directory, const UcsModel& model, const
         pairs[2 * b + 1] = model.bonds.j[b];
       }
       f.write("/bonds/pairs", pairs, {u64(nb), 2});
+      std::vector<std::int64_t> index(ns);
+      std::iota(index.begin(), index.end(), std::int64_t{0});
+      f.write("/spheres/index", index, {u64(ns)});  // Polyvertex connectivity for XDMF readers
       f.write("/bonds/area", model.area, {u64(nb)});
       f.write("/bonds/initial_length", model.bonds.initial_length, {u64(nb)});
       f.write("/bonds/normal_force", state.normal_force, {u64(nb)});
@@ -157,7 +160,8 @@ void write_dem_fields(const std::string& directory, const UcsModel& model, const
     s << "<DataItem Dimensions=\"" << rows;
     if (cols > 1) s << " " << cols;
     s << "\" NumberType=\""
-      << (dataset == "/bonds/pairs" ? "Int\" Precision=\"8" : "Float\" Precision=\"8")
+      << (dataset == "/bonds/pairs" || dataset == "/spheres/index" ? "Int\" Precision=\"8"
+                                                                   : "Float\" Precision=\"8")
       << "\" Format=\"HDF\">" << h5_name << ":" << dataset << "</DataItem>";
     return s.str();
   };
@@ -165,7 +169,7 @@ void write_dem_fields(const std::string& directory, const UcsModel& model, const
   x << "<?xml version=\"1.0\" ?>\n<Xdmf Version=\"3.0\">\n <Domain>\n";
   x << "  <Grid Name=\"spheres\" GridType=\"Uniform\">\n";
   x << "   <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"" << ns
-    << "\" NodesPerElement=\"1\"/>\n";
+    << "\" NodesPerElement=\"1\">" << item("/spheres/index", ns, 1) << "</Topology>\n";
   x << "   <Geometry GeometryType=\"XYZ\">" << item("/spheres/position", ns, 3) << "</Geometry>\n";
   const std::pair<const char*, int> fields[] = {
       {"radius", 1}, {"displacement", 3}, {"stress", 9}, {"nu", 1},
@@ -175,7 +179,11 @@ void write_dem_fields(const std::string& directory, const UcsModel& model, const
     x << "   <Attribute Name=\"" << name << "\" AttributeType=\"" << type << "\" Center=\"Node\">"
       << item(std::string("/spheres/") + name, ns, cols) << "</Attribute>\n";
   }
-  x << "  </Grid>\n";
+  x << "  </Grid>\n </Domain>\n</Xdmf>\n";
+  write_file_atomically(directory + "/dem.xdmf", x.str());
+  // Bonds in a file of their own: several readers (meshio) take one grid per file.
+  x.str("");
+  x << "<?xml version=\"1.0\" ?>\n<Xdmf Version=\"3.0\">\n <Domain>\n";
   x << "  <Grid Name=\"bonds\" GridType=\"Uniform\">\n";
   x << "   <Topology TopologyType=\"Polyline\" NumberOfElements=\"" << nb
     << "\" NodesPerElement=\"2\">" << item("/bonds/pairs", nb, 2) << "</Topology>\n";
@@ -190,7 +198,7 @@ void write_dem_fields(const std::string& directory, const UcsModel& model, const
       << item(std::string("/bonds/") + name, nb, cols) << "</Attribute>\n";
   }
   x << "  </Grid>\n </Domain>\n</Xdmf>\n";
-  write_file_atomically(directory + "/dem.xdmf", x.str());
+  write_file_atomically(directory + "/dem_bonds.xdmf", x.str());
 }
 
 }  // namespace demfem::dem

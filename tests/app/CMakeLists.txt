@@ -1,0 +1,11 @@
+# End-to-end tests of the demfem executable: bad input, outputs read by a real reader.
+set(DEMFEM_EXE $<TARGET_FILE:demfem>)
+set(PY /usr/bin/python3)
+
+add_test(NAME app.bad_input_corpus
+         COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_bad_input.py ${DEMFEM_EXE}
+                 ${CMAKE_CURRENT_SOURCE_DIR}/bad)
+add_test(NAME app.small_run_outputs
+         COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_outputs.py ${DEMFEM_EXE}
+                 ${CMAKE_CURRENT_SOURCE_DIR}/small_staggered.json ${CMAKE_CURRENT_BINARY_DIR}/run)
+set_tests_properties(app.bad_input_corpus app.small_run_outputs PROPERTIES TIMEOUT 300)
