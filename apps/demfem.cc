@@ -96,7 +96,9 @@ int run_scene(const std::string& scene_path, const std::string& out_dir, Stages 
   if (mpi.rank() == 0) {
     if (summary.contains("dem")) {
       const json& d = summary["dem"];
-      if (d["stable"].get<bool>())
+      if (d.contains("note"))
+        std::printf("dem: %s\n", d["note"].get<std::string>().c_str());
+      else if (d["stable"].get<bool>())
         std::printf(
             "dem: E_macro %.6g Pa (error %+.3f %%), nu diagonal %.4f, bonds %s, faces %.4f, %ld "
             "steps, %.2f s\n",

@@ -329,9 +329,14 @@ json run_dem_stage(const RunContext& ctx, const dem::Packing& packing) {
   j["stress_estimate"] = s.dem.stress_estimate;
   j["solve_seconds"] = r.wall_seconds;
   j["bond_steps_per_second"] = r.bond_steps_per_second;
-  if (!r.stable) {
-    j["unstable_step"] = r.unstable_step;
-    j["instability"] = r.instability;
+  j["ramp_finished"] = r.ramp_finished;
+  if (!r.stable || !r.ramp_finished) {
+    if (!r.stable) {
+      j["unstable_step"] = r.unstable_step;
+      j["instability"] = r.instability;
+    } else {
+      j["note"] = "dem.max_steps reached before the load ramp ended: nothing to measure";
+    }
     for (const char* key : {"E_macro", "E_error", "nu_diagonal", "nu_bonds", "nu_faces"})
       j[key] = nullptr;
   } else {

@@ -129,11 +129,10 @@ double critical_time_step(const UcsModel& model) {
   // The Poisson term stiffens the network from Young's modulus E towards the P-wave modulus
   // M = E (1 − ν) / ((1 + ν)(1 − 2ν)) of the continuum it reproduces; the springs alone do not
   // see that, so the bound is scaled by sqrt(M / E). It vanishes as ν → 0.5.
-  const double nu = model.material.nu;
-  if (model.options.law.poisson_term) {
-    const double ratio = nu < 0.5 ? (1 - nu) / ((1 + nu) * (1 - 2 * nu)) : 1e12;
-    omega2 *= std::max(1.0, ratio);
-  }
+  // Beyond ν = 0.45 the factor is held at its ν = 0.45 value (3.8): at ν ≥ 0.5 there is no
+  // continuum, and a stability study must probe the feedback, not a vanishing time step.
+  const double nu = std::min(model.material.nu, 0.45);
+  if (model.options.law.poisson_term) omega2 *= std::max(1.0, (1 - nu) / ((1 + nu) * (1 - 2 * nu)));
   return omega2 > 0 ? 2.0 / std::sqrt(omega2) : 0.0;
 }
 
@@ -264,6 +263,7 @@ ExplicitResult run_ucs_explicit(const UcsModel& model, const ExplicitOptions& op
     }
   }
   r.steps = step;
+  r.ramp_finished = step * dt >= r.ramp_time;
   // Final force evaluation without moving (dt = 0): forces and stresses of the final state.
   if (r.stable) evaluate_bond_forces(model, s, 0.0);
   r.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

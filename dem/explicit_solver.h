@@ -36,7 +36,8 @@ struct ExplicitResult {
   DemState state;
   long steps = 0;
   bool stable = true;
-  bool converged = false;  // reached the unbalanced force tolerance
+  bool converged = false;      // reached the unbalanced force tolerance
+  bool ramp_finished = false;  // the platens reached the imposed strain
   long unstable_step = -1;
   std::string instability;  // why the run was declared unstable
   double unbalanced_ratio = 0;

@@ -16,8 +16,9 @@ void write_packing(const std::string& path, const Packing& packing);
 // centres; throws demfem::FileError with a one-line message.
 Packing read_packing(const std::string& path);
 
-// RUN/dem.h5 + RUN/dem.xdmf (spheres) + RUN/dem_bonds.xdmf (bonds as lines): spheres (initial position, radius, displacement, stress tensor,
-// ν, coordination, volume, platen flag) and bonds (pairs, area, forces, ν). Atomic.
+// RUN/dem.h5 + RUN/dem.xdmf (spheres) + RUN/dem_bonds.xdmf (bonds as lines): spheres (initial
+// position, radius, displacement, stress tensor, ν, coordination, volume, platen flag) and bonds
+// (pairs, area, forces, ν). Atomic.
 void write_dem_fields(const std::string& directory, const UcsModel& model, const DemState& state,
                       const UcsMeasurements& measurements);
 

@@ -1,5 +1,7 @@
 #include "dem/ucs_model.h"
 
+#include <Eigen/Dense>
+
 #include <cmath>
 #include <stdexcept>
 
@@ -44,20 +46,19 @@ UcsModel make_ucs_model(Packing packing, BondList bonds, std::vector<double> are
     m.inverse_fabric.resize(ns);
     for (std::size_t s = 0; s < ns; ++s) {
       const SymTensor& f = fabric[s];
-      const double a = f.xx, b = f.xy, c = f.xz, d = f.yy, e = f.yz, g = f.zz;
-      const double det = a * (d * g - e * e) - b * (b * g - e * c) + c * (b * e - d * c);
-      // A sphere whose bonds barely span 3D (det below 5 % of the isotropic value, e.g. one or two
-      // bonds) falls back to the Eq. 11 volume: its inverse fabric would amplify the feedback.
-      const double scale = std::pow(std::abs(a + d + g) / 3.0, 3);
-      if (!(det > 0.05 * scale)) {
-        const double v = m.volume[s] > 0 ? 1.0 / m.volume[s] : 0.0;
-        m.inverse_fabric[s] = {v, 0, 0, 0, v, 0, 0, 0, v};
-        continue;
-      }
-      const double k = 1.0 / det;
-      m.inverse_fabric[s] = {k * (d * g - e * e), k * (c * e - b * g), k * (b * e - c * d),
-                             k * (c * e - b * g), k * (a * g - c * c), k * (b * c - a * e),
-                             k * (b * e - c * d), k * (b * c - a * e), k * (a * d - b * b)};
+      Eigen::Matrix3d a;
+      a << f.xx, f.xy, f.xz, f.xy, f.yy, f.yz, f.xz, f.yz, f.zz;
+      // Pseudo-inverse: a sphere whose bonds do not span 3D (one bond, or coplanar bonds) has
+      // no stress in the missing directions, instead of an unbounded one.
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(a);
+      const Eigen::Vector3d w = eig.eigenvalues();
+      Eigen::Vector3d inv = Eigen::Vector3d::Zero();
+      for (int k = 0; k < 3; ++k)
+        if (w(k) > 1e-8 * w.cwiseAbs().maxCoeff()) inv(k) = 1.0 / w(k);
+      const Eigen::Matrix3d p =
+          eig.eigenvectors() * inv.asDiagonal() * eig.eigenvectors().transpose();
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 3; ++c) m.inverse_fabric[s][3 * r + c] = p(r, c);
     }
   }
   constexpr double pi = 3.14159265358979323846;

@@ -9,3 +9,8 @@ add_test(NAME app.small_run_outputs
          COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_outputs.py ${DEMFEM_EXE}
                  ${CMAKE_CURRENT_SOURCE_DIR}/small_staggered.json ${CMAKE_CURRENT_BINARY_DIR}/run)
 set_tests_properties(app.bad_input_corpus app.small_run_outputs PROPERTIES TIMEOUT 300)
+add_test(NAME app.unstable_is_reported
+         COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_unstable.py ${DEMFEM_EXE}
+                 ${CMAKE_CURRENT_SOURCE_DIR}/unstable_nu05.json ${CMAKE_CURRENT_BINARY_DIR}/unstable)
+add_test(NAME app.help COMMAND ${DEMFEM_EXE} --help)
+set_tests_properties(app.unstable_is_reported app.help PROPERTIES TIMEOUT 120)
