@@ -74,7 +74,7 @@ def main():
             "and their share falls like 1/size, so E_macro climbs from +1 % (7 a side) to +5.3 % "
             "(26 a side, the paper's cube) towards the interior's figure. With the exact "
             "power-diagram areas (CGAL, `dem.area_model = exact`) the same cube gives E −1.1 % "
-            "and ν within 1 % by every measure: the error is the α estimate's distribution of "
+            "and ν within 2 % by every measure: the error is the α estimate's distribution of "
             "area among the bonds, not the boundary. The paper's +0.7 % on this packing is not "
             "reproduced by a consistent reading of Eqs. 20–24; a softer skin (Kratos treats skin "
             "spheres apart) could offset the interior's +6.8 % on one specimen size only.", "",
