@@ -111,7 +111,7 @@ def main():
             lines.append(f"| {c} | {int(m.sum())} | {table:.4f} | {alpha_exact[m].mean():.4f} ± "
                          f"{alpha_exact[m].std():.4f} |")
         lines.append("")
-        ax.hist(np.clip(100 * rel, -100, 300), bins=80, color="tab:blue")
+        ax.hist(np.clip(100 * rel, -100, 300), bins=np.linspace(-100, 300, 81), color="tab:blue")
         ax.set_title(f"{packing}", fontsize=10)
         ax.set_xlabel("α area / exact face − 1 (%)")
         ax.set_yscale("log")
