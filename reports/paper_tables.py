@@ -71,6 +71,19 @@ def main():
                     s = run(args.demfem, scene, out)
                 d = s.get("dem", {})
                 measure = PAPER_MEASURE[packing]
+                # The same scene on the exact power-diagram areas (a third column).
+                exact_out = os.path.join(args.runs + "-exact", name)
+                if args.reuse and os.path.exists(os.path.join(exact_out, "summary.json")):
+                    x = json.load(open(os.path.join(exact_out, "summary.json")))
+                else:
+                    scene_json = json.load(open(scene))
+                    scene_json["dem"]["area_model"] = "exact"
+                    os.makedirs(args.runs + "-exact", exist_ok=True)
+                    exact_scene = os.path.join(args.runs + "-exact", name + ".json")
+                    json.dump(scene_json, open(exact_scene, "w"), indent=2)
+                    print(f"running {name} with exact areas ...", file=sys.stderr, flush=True)
+                    x = run(args.demfem, exact_scene, exact_out)
+                xd = x.get("dem", {})
                 row = {
                     "scene": name, "packing": packing, "law": law, "nu_input": nu,
                     "paper_E_error_pct": PAPER[(packing, law, nu)][0],
@@ -85,6 +98,8 @@ def main():
                     "nu_faces_error": d.get("nu_faces_error"),
                     "E_interior_error": d.get("E_interior_error"),
                     "nu_interior_error": d.get("nu_interior_error"),
+                    "exact_stable": xd.get("stable"), "exact_unstable_step": xd.get("unstable_step"),
+                    "exact_E_error": xd.get("E_error"), "exact_nu_error": xd.get(measure + "_error"),
                     "wall_seconds": round(s.get("wall", 0), 1), "error": s.get("error"),
                     "commit": s.get("demfem", {}).get("commit"),
                 }
@@ -104,26 +119,34 @@ def write(rows, out):
              "input E = 1 GPa and ν; \"paper\" is the published value. The ν column uses the "
              "paper's measure for that packing (longest diagonal; bond average on the staggered "
              "packing); the other measures follow. Interior = spheres at least two mean "
-             "diameters from every face (E: platen stress over the interior's fitted strain).", ""]
+             "diameters from every face (E: platen stress over the interior's fitted strain). The "
+             "last two columns rerun the same scene on the exact power-diagram areas "
+             "(`dem.area_model = exact`, CGAL).", ""]
     for nu in (0.2, 0.35):
         lines += [f"## ν = {nu} (Table {2 if nu == 0.2 else 3})", "",
-                  "| packing | law | E error | paper | ν error | paper | ν measure | ν diag | ν bonds | ν faces | E interior | ν interior | steps | wall s |",
-                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+                  "| packing | law | E error | paper | ν error | paper | ν measure | ν diag | ν bonds | ν faces | E interior | ν interior | steps | wall s | exact areas: E | exact: ν |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for r in rows:
             if r["nu_input"] != nu:
                 continue
+            if r["exact_stable"] is None:
+                exact = "| — | — |"
+            elif not r["exact_stable"]:
+                exact = f"| unstable at step {r['exact_unstable_step']} | |"
+            else:
+                exact = f"| {pct(r['exact_E_error'])} | {pct(r['exact_nu_error'])} |"
             if r["error"]:
                 lines.append(f"| {r['packing']} | {r['law']} | error: {r['error']} |||||||||||| {r['wall_seconds']} |")
                 continue
             if not r["stable"]:
-                lines.append(f"| {r['packing']} | {r['law']} | **unstable at step {r['unstable_step']}** | {r['paper_E_error_pct']:+.1f} % | — | {r['paper_nu_error_pct']:+.1f} % | | | | | | | {r['steps']} | {r['wall_seconds']} |")
+                lines.append(f"| {r['packing']} | {r['law']} | **unstable at step {r['unstable_step']}** | {r['paper_E_error_pct']:+.1f} % | — | {r['paper_nu_error_pct']:+.1f} % | | | | | | | {r['steps']} | {r['wall_seconds']} " + exact)
                 continue
             conv = "" if r["converged"] else " (not converged)"
             lines.append(
                 f"| {r['packing']} | {r['law']} | {pct(r['E_error'])} | {r['paper_E_error_pct']:+.1f} % | "
                 f"{pct(r['nu_error'])} | {r['paper_nu_error_pct']:+.1f} % | {r['nu_measure'].replace('nu_', '')} | "
                 f"{pct(r['nu_diagonal_error'])} | {pct(r['nu_bonds_error'])} | {pct(r['nu_faces_error'])} | "
-                f"{pct(r['E_interior_error'])} | {pct(r['nu_interior_error'])} | {r['steps']}{conv} | {r['wall_seconds']} |")
+                f"{pct(r['E_interior_error'])} | {pct(r['nu_interior_error'])} | {r['steps']}{conv} | {r['wall_seconds']} " + exact)
         lines.append("")
     lines += ["Specimens: " + "; ".join(sorted({f"{r['packing']} {r['spheres']} spheres, coordination {r['coordination']:.2f}" for r in rows if r['spheres']})) + ".", ""]
     with open(out + ".md", "w") as f:
