@@ -103,7 +103,13 @@ std::vector<double> alpha_end_areas(const Packing& packing, const BondList& bond
   }
 
   std::vector<double> end_area(2 * bonds.size(), 0.0);
-  std::vector<double> overlaps;
+  struct End {
+    double initial_area;  // π r² of Eq. 23's A_i
+    int images;           // 1, or 2 per box face the sphere lies on that the bond leaves
+    double share;         // 1, or 1/2 per box face plane the bond lies in
+  };
+  std::vector<End> ends;
+  std::vector<double> overlaps;  // one per face of the completed cell, for Eq. 24
   for (std::size_t s = 0; s < n; ++s) {
     const double R = packing.radius[s];
     const int mask =
@@ -114,31 +120,31 @@ std::vector<double> alpha_end_areas(const Packing& packing, const BondList& bond
     // With the mirror treatment a skin sphere's cell is completed by reflecting its bonds across
     // the faces it lies on: a bond that is not in a face plane gains an image per such face, and
     // a bond lying in the plane keeps only its half (quarter at an edge) of the closed cell's face.
-    double virtual_count = 0, total_area = 0, radius_sum = 0;
+    ends.clear();
+    overlaps.clear();
+    double total_area = 0;
     for (std::size_t e = start[s]; e < start[s + 1]; ++e) {
       const std::size_t b = entry[e] / 2;
       const int other = entry[e] % 2 == 0 ? bonds.j[b] : bonds.i[b];
       const Vec3 d = packing.position[other] - packing.position[s];
-      int images = 1;
-      for (int k = 0; k < 3; ++k)
-        if (mirrored[k] && std::abs(d[k]) > options.face_tolerance * R) images *= 2;
-      const double a0 = initial_bond_area(R, packing.radius[other], options.initial_radius);
-      virtual_count += images;
-      total_area += images * a0;
-      radius_sum += images * (R - 0.5 * bonds.initial_overlap[b]);
+      End end{initial_bond_area(R, packing.radius[other], options.initial_radius), 1, 1.0};
+      for (int k = 0; k < 3; ++k) {
+        if (!mirrored[k]) continue;
+        if (std::abs(d[k]) > options.face_tolerance * R)
+          end.images *= 2;
+        else
+          end.share *= 0.5;
+      }
+      ends.push_back(end);
+      total_area += end.images * end.initial_area;
+      overlaps.insert(overlaps.end(), end.images, bonds.initial_overlap[b]);
     }
-    if (virtual_count == 0) continue;
-    const double r_star = radius_sum / virtual_count;  // Eq. 24 over the completed cell
-    const double alpha = alpha_for_face_count(virtual_count, options.outside_table);
+    if (overlaps.empty()) continue;
+    const double r_star = effective_radius(R, overlaps);  // over the completed cell
+    const double alpha = alpha_for_face_count(double(overlaps.size()), options.outside_table);
     for (std::size_t e = start[s]; e < start[s + 1]; ++e) {
-      const std::size_t b = entry[e] / 2;
-      const int other = entry[e] % 2 == 0 ? bonds.j[b] : bonds.i[b];
-      const Vec3 d = packing.position[other] - packing.position[s];
-      double share = 1.0;
-      for (int k = 0; k < 3; ++k)
-        if (mirrored[k] && std::abs(d[k]) <= options.face_tolerance * R) share *= 0.5;
-      const double a0 = initial_bond_area(R, packing.radius[other], options.initial_radius);
-      end_area[entry[e]] = share * corrected_area(alpha, r_star, a0, total_area);
+      const End& end = ends[e - start[s]];
+      end_area[entry[e]] = end.share * corrected_area(alpha, r_star, end.initial_area, total_area);
     }
   }
   return end_area;

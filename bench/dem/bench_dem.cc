@@ -20,8 +20,8 @@ const UcsModel& staggered_model(bool improved) {
     std::vector<double> areas = bond_areas(p, b, AreaOptions{});
     ModelOptions o;
     o.law.poisson_term = o.law.shear_term = improved;
-    models[improved] = make_ucs_model(std::move(p), std::move(b), std::move(areas),
-                                      Material{1e9, 0.2, 2500}, o);
+    models[improved] =
+        make_ucs_model(std::move(p), std::move(b), std::move(areas), Material{1e9, 0.2, 2500}, o);
     built[improved] = true;
   }
   return models[improved];
@@ -30,7 +30,8 @@ const UcsModel& staggered_model(bool improved) {
 void BM_BondKernel(benchmark::State& state) {
   const UcsModel& m = staggered_model(state.range(0) == 1);
   DemState s = initial_state(m);
-  for (std::size_t i = 0; i < m.spheres(); ++i) s.u[i] = s.v[i] = {0, 0, -1e-4 * m.packing.position[i].z};
+  for (std::size_t i = 0; i < m.spheres(); ++i)
+    s.u[i] = s.v[i] = {0, 0, -1e-4 * m.packing.position[i].z};
   const double dt = 1e-6;
   for (auto _ : state) {
     evaluate_bond_forces(m, s, dt);
