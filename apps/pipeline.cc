@@ -305,7 +305,6 @@ json run_dem_stage(const RunContext& ctx, const dem::Packing& packing) {
   mopt.interior_layers = s.measure.interior_layers;
   mopt.face_tolerance = s.dem.face_tolerance;
 
-  const auto coordination = model.coordination;
   j["spheres"] = packing.size();
   j["bonds"] = bond_count;
   j["coordination"] = 2.0 * bond_count / packing.size();
