@@ -61,6 +61,7 @@ class StagedOutput {
 
 struct Stages {
   bool packing = true, areas = false, dem = true, fem = false;
+  bool fem_if_scene_enables = false;  // `run`: the FEM stage follows fem.enabled
 };
 
 int run_scene(const std::string& scene_path, const std::string& out_dir, Stages stages, bool quiet,
@@ -71,11 +72,13 @@ int run_scene(const std::string& scene_path, const std::string& out_dir, Stages 
   ctx.mpi_size = mpi.size();
   ctx.progress = terminal_progress(quiet);
   validate_run_inputs(ctx.scene);
+  if (stages.fem_if_scene_enables) stages.fem = ctx.scene.fem_enabled;
   if (stages.dem && !ctx.scene.dem.enabled) stages.dem = false;
   if (stages.dem && ctx.scene.dem.area_model == "exact" && ctx.scene.dem.area_file.empty())
     stages.areas = true;
   const dem::Packing packing = make_packing(ctx.scene);
-  if (stages.dem) check_packing(ctx.scene, packing);
+  dem::BondList bonds;
+  if (stages.dem) bonds = bonded_packing(ctx.scene, packing);
 
   // Inputs are good: only now does anything get written.
   const bool existed = fs::exists(out_dir);
@@ -89,7 +92,7 @@ int run_scene(const std::string& scene_path, const std::string& out_dir, Stages 
   summary["demfem"] = provenance(ctx);
   if (stages.packing) summary["packing"] = run_packing_stage(ctx, packing);
   if (stages.areas) summary["areas"] = run_areas_stage(ctx, packing);
-  if (stages.dem) summary["dem"] = run_dem_stage(ctx, packing);
+  if (stages.dem) summary["dem"] = run_dem_stage(ctx, packing, std::move(bonds));
   if (stages.fem) summary["fem"] = run_fem_stage(ctx, packing);
   write_summary(ctx, summary);
   staged.commit();
@@ -168,8 +171,7 @@ int main(int argc, char** argv) {
   try {
     if (*run) {
       Stages st;
-      const Scene s = read_scene(scene);
-      st.fem = s.fem_enabled;
+      st.fem_if_scene_enables = true;
       return run_scene(scene, out, st, quiet, mpi);
     }
     if (*dem_cmd) return run_scene(scene, out, Stages{false, false, true, false}, quiet, mpi);
@@ -186,6 +188,7 @@ int main(int argc, char** argv) {
     if (*validate) {
       const Scene s = read_scene(scene);
       validate_run_inputs(s);
+      if (s.packing.kind == "file") make_packing(s);  // the packing file must be readable too
       std::printf("%s: valid\n", scene.c_str());
       return exit_ok;
     }

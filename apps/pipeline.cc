@@ -119,8 +119,10 @@ class TerminalProgress {
 
 }  // namespace
 
-void check_packing(const Scene& scene, const dem::Packing& packing) {
-  check_connectivity(packing, dem::find_bonds(packing, scene.packing.bond_tolerance));
+dem::BondList bonded_packing(const Scene& scene, const dem::Packing& packing) {
+  dem::BondList bonds = dem::find_bonds(packing, scene.packing.bond_tolerance);
+  check_connectivity(packing, bonds);
+  return bonds;
 }
 
 void validate_run_inputs(const Scene& scene) {
@@ -137,9 +139,6 @@ void validate_run_inputs(const Scene& scene) {
     throw InputError("dem.area_model",
                      "\"exact\" needs dem.area_file or a build with CGAL (compare/)");
 #endif
-  if (scene.packing.kind == "file") dem::read_packing(scene.packing.file);  // throws FileError
-  if (scene.material.nu >= 0.5 && !scene.dem.stability_study)
-    throw InputError("material.nu", "must be < 0.5");
 }
 
 dem::Packing make_packing(const Scene& s) {
@@ -227,11 +226,9 @@ json run_areas_stage(const RunContext& ctx, const dem::Packing& packing) {
 #endif
 }
 
-json run_dem_stage(const RunContext& ctx, const dem::Packing& packing) {
+json run_dem_stage(const RunContext& ctx, const dem::Packing& packing, dem::BondList bonds) {
   const Scene& s = ctx.scene;
   const auto start = std::chrono::steady_clock::now();
-  dem::BondList bonds = dem::find_bonds(packing, s.packing.bond_tolerance);
-  check_connectivity(packing, bonds);
 
   json j;
   std::vector<double> areas;

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "common/scene.h"
+#include "dem/bonds.h"
 #include "dem/packing.h"
 
 namespace demfem {
@@ -23,13 +24,15 @@ void validate_run_inputs(const Scene& scene);
 
 dem::Packing make_packing(const Scene& scene);
 
-// Refuses packings that cannot carry a load: spheres without bonds, disconnected pieces.
-void check_packing(const Scene& scene, const dem::Packing& packing);
+// The bonds of the packing (packing.bond_tolerance); refuses packings that cannot carry a load:
+// spheres without bonds, disconnected pieces.
+dem::BondList bonded_packing(const Scene& scene, const dem::Packing& packing);
 
 // Stages; each returns its part of summary.json and writes its files into ctx.out_dir.
 nlohmann::json run_packing_stage(const RunContext& ctx, const dem::Packing& packing);
 nlohmann::json run_areas_stage(const RunContext& ctx, const dem::Packing& packing);
-nlohmann::json run_dem_stage(const RunContext& ctx, const dem::Packing& packing);
+nlohmann::json run_dem_stage(const RunContext& ctx, const dem::Packing& packing,
+                             dem::BondList bonds);
 nlohmann::json run_fem_stage(const RunContext& ctx, const dem::Packing& packing);
 
 // Provenance recorded in every output: scene, commit, compiler, threads, seed.

@@ -32,7 +32,8 @@ void evaluate_bond_forces(const UcsModel& model, DemState& state, double dt) {
   const bool shear = model.options.law.shear_term;
   const bool rotations = model.options.law.rotations;
   const double nu = model.material.nu;
-  std::vector<SymTensor> stress_sum(ns);  // Σ l ⊗ F of this evaluation
+  std::vector<SymTensor>& stress_sum = state.stress_sum;
+  stress_sum.assign(ns, SymTensor{});  // reuses its storage: no allocation per step
   std::fill(state.force.begin(), state.force.end(), Vec3{});
   if (rotations) std::fill(state.moment.begin(), state.moment.end(), Vec3{});
   const auto* bi = model.bonds.i.data();
