@@ -101,17 +101,25 @@ int run_scene(const std::string& scene_path, const std::string& out_dir, Stages 
       const json& d = summary["dem"];
       if (d.contains("note"))
         std::printf("dem: %s\n", d["note"].get<std::string>().c_str());
-      else if (d["stable"].get<bool>())
+      else if (d["stable"].get<bool>()) {
+        const bool is_static = d["solver"] == "static";
+        const std::string effort =
+            is_static ? std::to_string(d["static_iterations"].get<long>()) + " GMRES iterations"
+                      : std::to_string(d["steps"].get<long>()) + " steps";
         std::printf(
-            "dem: E_macro %.6g Pa (error %+.3f %%), nu diagonal %.4f, bonds %s, faces %.4f, %ld "
-            "steps, %.2f s\n",
+            "dem: E_macro %.6g Pa (error %+.3f %%), nu diagonal %.4f, bonds %s, faces %.4f, %s, "
+            "%.2f s\n",
             d["E_macro"].get<double>(), 100 * d["E_error"].get<double>(),
             d["nu_diagonal"].get<double>(),
             d["nu_bonds"].is_null() ? "n/a" : std::to_string(d["nu_bonds"].get<double>()).c_str(),
-            d["nu_faces"].get<double>(), d["steps"].get<long>(), d["wall_seconds"].get<double>());
-      else
+            d["nu_faces"].get<double>(), effort.c_str(), d["wall_seconds"].get<double>());
+      } else if (d["solver"] == "static") {
+        std::printf("dem: static solver did not converge (%s)\n",
+                    d["instability"].get<std::string>().c_str());
+      } else {
         std::printf("dem: UNSTABLE at step %ld (%s)\n", d["unstable_step"].get<long>(),
                     d["instability"].get<std::string>().c_str());
+      }
     }
     if (summary.contains("fem")) {
       const json& f = summary["fem"];

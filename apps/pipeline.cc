@@ -17,6 +17,7 @@
 #include "dem/io.h"
 #include "dem/measure.h"
 #include "dem/random_packing.h"
+#include "dem/static_solver.h"
 #include "dem/ucs_model.h"
 #ifdef DEMFEM_HAVE_FEM
 #include "fem/ucs_fem.h"
@@ -280,28 +281,6 @@ json run_dem_stage(const RunContext& ctx, const dem::Packing& packing, dem::Bond
   const dem::UcsModel model =
       dem::make_ucs_model(packing, std::move(bonds), std::move(areas), material, mo);
 
-  dem::ExplicitOptions eo;
-  eo.strain = s.load.strain;
-  eo.time_step_factor = s.dem.time_step_factor;
-  eo.damping_ratio = s.dem.damping_ratio;
-  eo.ramp_periods = s.dem.ramp_periods;
-  eo.tolerance = s.dem.tolerance;
-  eo.max_steps = s.dem.max_steps;
-  TerminalProgress bar(ctx.progress && ctx.mpi_rank == 0, "dem");
-  const auto solve_start = std::chrono::steady_clock::now();
-  auto progress = [&](long step, double ratio, long left) {
-    const double elapsed =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - solve_start).count();
-    bar(step, ratio, left, elapsed / std::max(1L, step));
-  };
-  const dem::ExplicitResult r = dem::run_ucs_explicit(model, eo, progress);
-
-  dem::MeasureOptions mopt;
-  mopt.strain = s.load.strain;
-  mopt.bond_inclination_min_deg = s.measure.bond_inclination_min_deg;
-  mopt.interior_layers = s.measure.interior_layers;
-  mopt.face_tolerance = s.dem.face_tolerance;
-
   j["spheres"] = packing.size();
   j["bonds"] = bond_count;
   j["coordination"] = 2.0 * bond_count / packing.size();
@@ -309,34 +288,91 @@ json run_dem_stage(const RunContext& ctx, const dem::Packing& packing, dem::Bond
   j["poisson_term"] = s.dem.poisson_term;
   j["shear_term"] = s.dem.shear_term;
   j["area_model"] = s.dem.area_model;
-  j["solver"] = "explicit";
-  j["steps"] = r.steps;
-  j["stable"] = r.stable;
-  j["converged"] = r.converged;
-  j["unbalanced_ratio"] = finite_or_null(r.unbalanced_ratio);
-  j["time_step"] = r.time_step;
-  j["critical_time_step"] = r.critical_time_step;
-  j["fundamental_omega"] = r.fundamental_omega;
-  j["damping"] = r.damping;
+  j["solver"] = s.dem.solver;
   j["mass_scaling"] = s.dem.mass_scaling;
-  j["time_step_factor"] = s.dem.time_step_factor;
-  j["damping_ratio"] = s.dem.damping_ratio;
   j["stress_relaxation"] = s.dem.stress_relaxation;
   j["stress_estimate"] = s.dem.stress_estimate;
-  j["solve_seconds"] = r.wall_seconds;
-  j["bond_steps_per_second"] = r.bond_steps_per_second;
-  j["ramp_finished"] = r.ramp_finished;
-  if (!r.stable || !r.ramp_finished) {
+
+  dem::DemState state;
+  std::string not_measured;  // why nothing is measured, empty if the state is an answer
+  if (s.dem.solver == "static") {
+    dem::StaticOptions so;
+    so.strain = s.load.strain;
+    so.tolerance = s.dem.static_tolerance;
+    so.max_iterations = int(s.dem.static_max_iterations);
+    dem::StaticResult r;
+    try {
+      r = dem::run_ucs_static(model, so);
+    } catch (const std::invalid_argument& e) {
+      throw SolverError(std::string("dem.solver = \"static\": ") + e.what());
+    }
+    j["converged"] = r.converged;
+    j["stable"] = r.converged;
+    j["static_iterations"] = r.iterations;
+    j["static_residual"] = finite_or_null(r.residual);
+    j["static_equations"] = r.equations;
+    j["static_matrix_nonzeros"] = r.matrix_nonzeros;
+    j["feedback_gain"] = r.feedback_gain >= 0 ? finite_or_null(r.feedback_gain) : json(nullptr);
+    j["feedback_gain_converged"] = r.feedback_gain_converged;
+    j["unbalanced_ratio"] = finite_or_null(r.unbalanced_ratio);
+    j["factor_seconds"] = r.factor_seconds;
+    j["solve_seconds"] = r.wall_seconds;
+    if (!r.converged) {
+      j["instability"] = r.failure;
+      not_measured = "the static solver did not converge: " + r.failure;
+    }
+    state = std::move(r.state);
+  } else {
+    dem::ExplicitOptions eo;
+    eo.strain = s.load.strain;
+    eo.time_step_factor = s.dem.time_step_factor;
+    eo.damping_ratio = s.dem.damping_ratio;
+    eo.ramp_periods = s.dem.ramp_periods;
+    eo.tolerance = s.dem.tolerance;
+    eo.max_steps = s.dem.max_steps;
+    TerminalProgress bar(ctx.progress && ctx.mpi_rank == 0, "dem");
+    const auto solve_start = std::chrono::steady_clock::now();
+    auto progress = [&](long step, double ratio, long left) {
+      const double elapsed =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - solve_start).count();
+      bar(step, ratio, left, elapsed / std::max(1L, step));
+    };
+    dem::ExplicitResult r = dem::run_ucs_explicit(model, eo, progress);
+    j["steps"] = r.steps;
+    j["stable"] = r.stable;
+    j["converged"] = r.converged;
+    j["unbalanced_ratio"] = finite_or_null(r.unbalanced_ratio);
+    j["time_step"] = r.time_step;
+    j["critical_time_step"] = r.critical_time_step;
+    j["fundamental_omega"] = r.fundamental_omega;
+    j["damping"] = r.damping;
+    j["time_step_factor"] = s.dem.time_step_factor;
+    j["damping_ratio"] = s.dem.damping_ratio;
+    j["solve_seconds"] = r.wall_seconds;
+    j["bond_steps_per_second"] = r.bond_steps_per_second;
+    j["ramp_finished"] = r.ramp_finished;
     if (!r.stable) {
       j["unstable_step"] = r.unstable_step;
       j["instability"] = r.instability;
-    } else {
-      j["note"] = "dem.max_steps reached before the load ramp ended: nothing to measure";
+      not_measured = r.instability;
+    } else if (!r.ramp_finished) {
+      not_measured = "dem.max_steps reached before the load ramp ended: nothing to measure";
+      j["note"] = not_measured;
     }
+    state = std::move(r.state);
+  }
+
+  dem::MeasureOptions mopt;
+  mopt.strain = s.load.strain;
+  mopt.bond_inclination_min_deg = s.measure.bond_inclination_min_deg;
+  mopt.interior_layers = s.measure.interior_layers;
+  mopt.face_tolerance = s.dem.face_tolerance;
+
+  if (!not_measured.empty()) {
     for (const char* key : {"E_macro", "E_error", "nu_diagonal", "nu_bonds", "nu_faces"})
       j[key] = nullptr;
   } else {
-    const dem::UcsMeasurements m = dem::measure_ucs(model, r.state, mopt);
+    const dem::UcsMeasurements m = dem::measure_ucs(model, state, mopt);
     const double E = s.material.E, nu = s.material.nu;
     j["strain"] = m.strain;
     j["reaction_top"] = m.reaction_top;
@@ -356,7 +392,7 @@ json run_dem_stage(const RunContext& ctx, const dem::Packing& packing, dem::Bond
     j["E_interior_error"] = finite_or_null(relative_error(m.E_interior, E));
     j["nu_interior"] = finite_or_null(m.nu_interior);
     j["nu_interior_error"] = finite_or_null(relative_error(m.nu_interior, nu));
-    if (s.output.fields && ctx.mpi_rank == 0) dem::write_dem_fields(ctx.out_dir, model, r.state, m);
+    if (s.output.fields && ctx.mpi_rank == 0) dem::write_dem_fields(ctx.out_dir, model, state, m);
   }
   j["wall_seconds"] =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

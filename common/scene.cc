@@ -144,7 +144,16 @@ Scene parse_scene(const nlohmann::json& json, const std::string& source_path) {
     if (!d.area_file.empty() && std::filesystem::path(d.area_file).is_relative())
       d.area_file = (std::filesystem::path(source_path).parent_path() / d.area_file).string();
     d.rotations = r.boolean("rotations", false);
-    d.solver = r.choice("solver", {"explicit"}, "explicit");
+    d.solver = r.choice("solver", {"explicit", "static"}, "explicit");
+    JsonReader::require(!(d.solver == "static" && d.rotations), r.key_path("solver"),
+                        "\"static\" has no rotational DOFs: set dem.rotations to false");
+    d.static_tolerance = r.number("static_tolerance", 1e-10);
+    JsonReader::require(d.static_tolerance > 0 && d.static_tolerance < 1,
+                        r.key_path("static_tolerance"),
+                        "must be in (0, 1), got " + format_value(d.static_tolerance));
+    d.static_max_iterations = r.integer("static_max_iterations", 2000);
+    JsonReader::require(d.static_max_iterations > 0, r.key_path("static_max_iterations"),
+                        "must be > 0, got " + std::to_string(d.static_max_iterations));
     d.mass = r.choice("mass", {"sphere", "representative"}, "sphere");
     d.mass_scaling = r.number("mass_scaling", 1.0);
     positive(r, "mass_scaling", d.mass_scaling);

@@ -48,7 +48,9 @@ struct Scene {
     double face_tolerance = 0.05;
     std::string area_file;  // exact areas file (default: computed by the areas stage)
     bool rotations = false;
-    std::string solver = "explicit";
+    std::string solver = "explicit";  // explicit | static
+    double static_tolerance = 1e-10;  // static: GMRES relative residual
+    long static_max_iterations = 2000;
     std::string mass = "sphere";  // sphere | representative
     double mass_scaling = 1.0;
     double time_step_factor = 0.3, damping_ratio = 1.0, ramp_periods = 1.0;

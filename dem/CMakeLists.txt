@@ -1,11 +1,22 @@
 # The DEM library. Must not depend on deal.II or CGAL.
-add_library(demfem_dem STATIC packing.cc bonds.cc random_packing.cc area_models.cc ucs_model.cc explicit_solver.cc measure.cc)
+add_library(demfem_dem STATIC packing.cc bonds.cc random_packing.cc area_models.cc ucs_model.cc explicit_solver.cc static_solver.cc measure.cc)
 target_include_directories(demfem_dem PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_options(demfem_dem PRIVATE ${DEMFEM_WARNINGS})
 if(OpenMP_CXX_FOUND)
   target_link_libraries(demfem_dem PUBLIC OpenMP::OpenMP_CXX)
 endif()
 target_link_libraries(demfem_dem PUBLIC Eigen3::Eigen)
+# The static solver factors the spring stiffness once: CHOLMOD's supernodal Cholesky (SuiteSparse)
+# is one to two orders faster than Eigen's simplicial LDLT on 3D networks; fall back to Eigen.
+find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse)
+find_library(CHOLMOD_LIBRARY cholmod)
+if(CHOLMOD_INCLUDE_DIR AND CHOLMOD_LIBRARY)
+  target_include_directories(demfem_dem PRIVATE ${CHOLMOD_INCLUDE_DIR})
+  target_link_libraries(demfem_dem PRIVATE ${CHOLMOD_LIBRARY})
+  target_compile_definitions(demfem_dem PRIVATE DEMFEM_HAVE_CHOLMOD)
+else()
+  message(STATUS "CHOLMOD not found: the static DEM solver uses Eigen's simplicial LDLT")
+endif()
 
 # HDF5/XDMF input-output, kept apart so that the law and solver tests do not link HDF5.
 add_library(demfem_dem_io STATIC io.cc)

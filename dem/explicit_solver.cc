@@ -85,25 +85,7 @@ void evaluate_bond_forces(const UcsModel& model, DemState& state, double dt) {
   // fraction β of the new value (β = 1 is the paper's scheme). The static answer is the same.
   const double beta = model.options.stress_relaxation;
   for (std::size_t s = 0; s < ns; ++s) {
-    SymTensor fresh;
-    if (!model.inverse_fabric.empty()) {
-      const auto& k = model.inverse_fabric[s];
-      const SymTensor& t = stress_sum[s];
-      // sym(K T), K and T symmetric
-      const double m[3][3] = {{t.xx, t.xy, t.xz}, {t.xy, t.yy, t.yz}, {t.xz, t.yz, t.zz}};
-      double p[3][3];
-      for (int r = 0; r < 3; ++r)
-        for (int c = 0; c < 3; ++c)
-          p[r][c] = k[3 * r] * m[0][c] + k[3 * r + 1] * m[1][c] + k[3 * r + 2] * m[2][c];
-      fresh = {p[0][0],
-               p[1][1],
-               p[2][2],
-               0.5 * (p[1][2] + p[2][1]),
-               0.5 * (p[0][2] + p[2][0]),
-               0.5 * (p[0][1] + p[1][0])};
-    } else if (model.volume[s] > 0) {
-      fresh = (1.0 / model.volume[s]) * stress_sum[s];
-    }
+    const SymTensor fresh = sphere_stress(model, s, stress_sum[s]);
     state.stress[s] = beta == 1.0 ? fresh : beta * fresh + (1.0 - beta) * state.stress[s];
   }
 }

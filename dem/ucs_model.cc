@@ -83,4 +83,24 @@ UcsModel make_ucs_model(Packing packing, BondList bonds, std::vector<double> are
   return m;
 }
 
+SymTensor sphere_stress(const UcsModel& model, std::size_t s, const SymTensor& sum) {
+  if (!model.inverse_fabric.empty()) {
+    const auto& k = model.inverse_fabric[s];
+    // sym(K T), K and T symmetric
+    const double m[3][3] = {
+        {sum.xx, sum.xy, sum.xz}, {sum.xy, sum.yy, sum.yz}, {sum.xz, sum.yz, sum.zz}};
+    double p[3][3];
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c)
+        p[r][c] = k[3 * r] * m[0][c] + k[3 * r + 1] * m[1][c] + k[3 * r + 2] * m[2][c];
+    return {p[0][0],
+            p[1][1],
+            p[2][2],
+            0.5 * (p[1][2] + p[2][1]),
+            0.5 * (p[0][2] + p[2][0]),
+            0.5 * (p[0][1] + p[1][0])};
+  }
+  return model.volume[s] > 0 ? (1.0 / model.volume[s]) * sum : SymTensor{};
+}
+
 }  // namespace demfem::dem

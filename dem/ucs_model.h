@@ -62,4 +62,9 @@ struct UcsModel {
 UcsModel make_ucs_model(Packing packing, BondList bonds, std::vector<double> areas,
                         const Material& material, const ModelOptions& options);
 
+// Eq. 10: the sphere's stress from Σ l ⊗ F of its bonds, over V of Eq. 11 (or through the
+// inverse fabric with `stress_estimate = fabric`).
+SymTensor sphere_stress(const UcsModel& model, std::size_t sphere,
+                        const SymTensor& branch_force_sum);
+
 }  // namespace demfem::dem

@@ -1,0 +1,414 @@
+#include "dem/static_solver.h"
+
+#include <Eigen/Sparse>
+#include <Eigen/SparseCholesky>
+#ifdef DEMFEM_HAVE_CHOLMOD
+#include <Eigen/CholmodSupport>
+#endif
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <stdexcept>
+
+#include "dem/contact_law.h"
+
+namespace demfem::dem {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using Vector = Eigen::VectorXd;
+#ifdef DEMFEM_HAVE_CHOLMOD
+using SpringFactor = Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower>;
+#else
+using SpringFactor = Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>>;
+#endif
+
+double seconds_since(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+// The bond network linearised about the reference configuration (small strain): fixed normals,
+// forces linear in the displacements and in the lagged stress.
+class LinearNetwork {
+ public:
+  LinearNetwork(const UcsModel& model, double strain) : model_(model) {
+    const std::size_t ns = model.spheres(), nb = model.bonds.size();
+    normal_.resize(nb);
+    for (std::size_t b = 0; b < nb; ++b)
+      normal_[b] = (1.0 / model.bonds.initial_length[b]) * model.offset0[b];
+    const Vec3 L = model.packing.box.size;
+    const bool bonded = model.options.platens == Platens::bonded;
+    const double travel = 0.5 * strain * L.z;
+    dof_.assign(3 * ns, -1);
+    prescribed_.assign(3 * ns, 0.0);
+    std::vector<char> fixed(3 * ns, 0);
+    for (std::size_t i = 0; i < ns; ++i) {
+      if (model.platen[i] == 0) continue;
+      fixed[3 * i + 2] = 1;
+      prescribed_[3 * i + 2] = -model.platen[i] * travel;  // top (+1) moves down, bottom up
+      if (bonded) fixed[3 * i] = fixed[3 * i + 1] = 1;
+    }
+    if (!bonded) pin_rigid_modes(fixed);
+    long n = 0;
+    for (std::size_t d = 0; d < 3 * ns; ++d)
+      if (!fixed[d]) dof_[d] = n++;
+    free_count_ = n;
+  }
+
+  long free_count() const { return free_count_; }
+  long dof(std::size_t sphere, int component) const { return dof_[3 * sphere + component]; }
+
+  // Full displacement field: the free values (in metres) plus the prescribed platen motion.
+  std::vector<Vec3> displacements(const Vector& free) const {
+    std::vector<Vec3> u(model_.spheres());
+    for (std::size_t i = 0; i < u.size(); ++i)
+      for (int c = 0; c < 3; ++c) {
+        const long d = dof_[3 * i + c];
+        u[i][c] = d >= 0 ? free(d) : prescribed_[3 * i + c];
+      }
+    return u;
+  }
+
+  // The spring stiffness (normal and tangential springs) on the free DOFs, lower triangle.
+  Eigen::SparseMatrix<double> stiffness() const {
+    std::vector<Eigen::Triplet<double>> t;
+    t.reserve(model_.bonds.size() * 27);
+    for (std::size_t b = 0; b < model_.bonds.size(); ++b) {
+      const int ends[2] = {model_.bonds.i[b], model_.bonds.j[b]};
+      const Vec3 n = normal_[b];
+      const double kn = model_.kn[b], kt = model_.kt[b];
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 3; ++c) {
+          const double k = (kn - kt) * n[r] * n[c] + (r == c ? kt : 0.0);
+          for (int a = 0; a < 2; ++a)
+            for (int e = 0; e < 2; ++e) {
+              const long dr = dof_[3 * ends[a] + r], dc = dof_[3 * ends[e] + c];
+              if (dr < 0 || dc < 0 || dr < dc) continue;
+              t.emplace_back(dr, dc, a == e ? k : -k);
+            }
+        }
+    }
+    Eigen::SparseMatrix<double> K(free_count_, free_count_);
+    K.setFromTriplets(t.begin(), t.end());
+    return K;
+  }
+
+  // Bond forces at the displacements `u`, with the Poisson and shear terms evaluated from the
+  // lagged stress `lag_stress` and the lagged displacements `lag_u` (Eqs. 6, 18); fills the
+  // per-sphere net force and the Σ l ⊗ F sums.
+  void forces(const std::vector<Vec3>& u, const std::vector<SymTensor>& lag_stress,
+              const std::vector<Vec3>& lag_u, std::vector<Vec3>& force,
+              std::vector<SymTensor>& stress_sum, std::vector<double>* normal_forces = nullptr,
+              std::vector<Vec3>* tangential_forces = nullptr) const {
+    const bool poisson = model_.options.law.poisson_term;
+    const bool shear = model_.options.law.shear_term;
+    const double nu = model_.material.nu;
+    force.assign(model_.spheres(), Vec3{});
+    stress_sum.assign(model_.spheres(), SymTensor{});
+    for (std::size_t b = 0; b < model_.bonds.size(); ++b) {
+      const int i = model_.bonds.i[b], j = model_.bonds.j[b];
+      const Vec3 n = normal_[b];
+      const SymTensor bond_stress = 0.5 * (lag_stress[i] + lag_stress[j]);
+      const Vec3 du = u[j] - u[i];
+      const double stretch = dot(n, du);
+      const double fn =
+          normal_force(model_.kn[b], -stretch,
+                       poisson ? poisson_force(model_.area[b], nu, bond_stress, n) : 0.0);
+      const Vec3 spring = model_.kt[b] * (du - stretch * n);
+      Vec3 ft = spring;
+      if (shear) {
+        const Vec3 lag_du = lag_u[j] - lag_u[i];
+        const Vec3 lag_spring = model_.kt[b] * (lag_du - dot(n, lag_du) * n);
+        ft = shear_force(spring, model_.area[b], tangential_traction(bond_stress, n), lag_spring);
+      }
+      const Vec3 f_on_i = ft - fn * n;
+      force[i] += f_on_i;
+      force[j] -= f_on_i;
+      const SymTensor nf = stress_contribution(n, f_on_i);
+      stress_sum[i] += model_.branch_i[b] * nf;
+      stress_sum[j] += model_.branch_j[b] * nf;
+      if (normal_forces) (*normal_forces)[b] = fn;
+      if (tangential_forces) (*tangential_forces)[b] = ft;
+    }
+  }
+
+ private:
+  // Frictionless platens leave the x and y translations free, and (once the shear term replaces
+  // the tangential springs by the surroundings' stress) the rotation about z. Three supports
+  // remove them; the load is self-equilibrated in x, y and about z, so their reactions vanish
+  // and the answer is the unconstrained one up to a rigid motion.
+  void pin_rigid_modes(std::vector<char>& fixed) const {
+    const Vec3 centre = 0.5 * model_.packing.box.size;
+    const Vec3 aside = centre + Vec3{0.25 * model_.packing.box.size.x, 0.0, 0.0};
+    const std::size_t a = nearest(centre, -1);
+    const std::size_t b = nearest(aside, long(a));
+    fixed[3 * a] = fixed[3 * a + 1] = 1;
+    if (std::abs(model_.packing.position[b].x - model_.packing.position[a].x) > 0)
+      fixed[3 * b + 1] = 1;
+  }
+
+  std::size_t nearest(Vec3 point, long exclude) const {
+    std::size_t best = 0;
+    double best_d = INFINITY;
+    for (std::size_t i = 0; i < model_.spheres(); ++i) {
+      const Vec3 d = model_.packing.position[i] - point;
+      if (long(i) == exclude || dot(d, d) >= best_d) continue;
+      best_d = dot(d, d);
+      best = i;
+    }
+    return best;
+  }
+
+  const UcsModel& model_;
+  std::vector<Vec3> normal_;
+  std::vector<long> dof_;
+  std::vector<double> prescribed_;
+  long free_count_ = 0;
+};
+
+// The fixed-point unknowns x = (u_free / u_scale, σ / σ_scale): both of order one, so that the
+// Krylov solver weighs displacements and stresses alike.
+class FixedPointMap {
+ public:
+  FixedPointMap(const UcsModel& model, const LinearNetwork& net, const SpringFactor& springs,
+                double strain)
+      : model_(model), net_(net), springs_(springs) {
+    const Vec3 L = model.packing.box.size;
+    u_scale_ = std::max(strain, 1e-12) * std::max({L.x, L.y, L.z});
+    s_scale_ = std::max(strain, 1e-12) * model.material.E;
+  }
+
+  long size() const { return net_.free_count() + 6 * long(model_.spheres()); }
+
+  std::vector<Vec3> displacements(const Vector& x) const {
+    return net_.displacements(u_scale_ * x.head(net_.free_count()));
+  }
+  std::vector<SymTensor> stresses(const Vector& x) const {
+    std::vector<SymTensor> s(model_.spheres());
+    const long o = net_.free_count();
+    for (std::size_t i = 0; i < s.size(); ++i) {
+      const double* p = x.data() + o + 6 * i;
+      s[i] = {s_scale_ * p[0], s_scale_ * p[1], s_scale_ * p[2],
+              s_scale_ * p[3], s_scale_ * p[4], s_scale_ * p[5]};
+    }
+    return s;
+  }
+
+  // One implicit update: springs at the new displacements, extra terms from x's state.
+  Vector operator()(const Vector& x) const {
+    const std::vector<Vec3> lag_u = displacements(x);
+    const std::vector<SymTensor> lag_stress = stresses(x);
+    // Forces with the free displacements at zero: the prescribed motion and the extra terms.
+    std::vector<Vec3> u0 = net_.displacements(Vector::Zero(net_.free_count()));
+    net_.forces(u0, lag_stress, lag_u, force_, sum_);
+    Vector rhs(net_.free_count());
+    for (std::size_t i = 0; i < model_.spheres(); ++i)
+      for (int c = 0; c < 3; ++c)
+        if (const long d = net_.dof(i, c); d >= 0) rhs(d) = force_[i][c];
+    const Vector u_free = springs_.solve(rhs);
+    Vector out(size());
+    out.head(net_.free_count()) = (1.0 / u_scale_) * u_free;
+    net_.forces(net_.displacements(u_free), lag_stress, lag_u, force_, sum_);
+    const long o = net_.free_count();
+    for (std::size_t i = 0; i < model_.spheres(); ++i) {
+      const SymTensor s = sphere_stress(model_, i, sum_[i]);
+      const double v[6] = {s.xx, s.yy, s.zz, s.yz, s.xz, s.xy};
+      for (int k = 0; k < 6; ++k) out(o + 6 * i + k) = v[k] / s_scale_;
+    }
+    return out;
+  }
+
+ private:
+  const UcsModel& model_;
+  const LinearNetwork& net_;
+  const SpringFactor& springs_;
+  double u_scale_ = 1, s_scale_ = 1;
+  mutable std::vector<Vec3> force_;
+  mutable std::vector<SymTensor> sum_;
+};
+
+// Restarted GMRES (modified Gram-Schmidt, Givens rotations) for (I − L) x = b, where L is the
+// linear part of the map: L y = map(y) − map(0).
+struct GmresOutcome {
+  int iterations = 0;
+  double residual = 0;
+  bool converged = false;
+};
+
+template <class Apply>
+GmresOutcome gmres(const Apply& apply, const Vector& b, Vector& x, double tolerance,
+                   int max_iterations, int restart) {
+  GmresOutcome out;
+  const double bnorm = b.norm();
+  if (bnorm == 0) {
+    x.setZero();
+    out.converged = true;
+    return out;
+  }
+  const int m = std::max(1, restart);
+  std::vector<Vector> V(m + 1);
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(m + 1, m);
+  Vector cs(m), sn(m), g(m + 1);
+  while (out.iterations < max_iterations) {
+    Vector r = b - apply(x);
+    double beta = r.norm();
+    out.residual = beta / bnorm;
+    if (out.residual <= tolerance) {
+      out.converged = true;
+      return out;
+    }
+    V[0] = r / beta;
+    g.setZero();
+    g(0) = beta;
+    int k = 0;
+    for (; k < m && out.iterations < max_iterations; ++k) {
+      ++out.iterations;
+      Vector w = apply(V[k]);
+      for (int i = 0; i <= k; ++i) {
+        H(i, k) = w.dot(V[i]);
+        w -= H(i, k) * V[i];
+      }
+      H(k + 1, k) = w.norm();
+      V[k + 1] = H(k + 1, k) > 0 ? Vector(w / H(k + 1, k)) : Vector(w);
+      for (int i = 0; i < k; ++i) {
+        const double t = cs(i) * H(i, k) + sn(i) * H(i + 1, k);
+        H(i + 1, k) = -sn(i) * H(i, k) + cs(i) * H(i + 1, k);
+        H(i, k) = t;
+      }
+      const double rho = std::hypot(H(k, k), H(k + 1, k));
+      cs(k) = rho > 0 ? H(k, k) / rho : 1.0;
+      sn(k) = rho > 0 ? H(k + 1, k) / rho : 0.0;
+      H(k, k) = rho;
+      H(k + 1, k) = 0;
+      g(k + 1) = -sn(k) * g(k);
+      g(k) = cs(k) * g(k);
+      out.residual = std::abs(g(k + 1)) / bnorm;
+      if (out.residual <= tolerance || H(k, k) == 0) {
+        ++k;
+        break;
+      }
+    }
+    // x += V y with H y = g (upper triangular, k columns)
+    Vector y = H.topLeftCorner(k, k).triangularView<Eigen::Upper>().solve(g.head(k));
+    for (int i = 0; i < k; ++i) x += y(i) * V[i];
+  }
+  const Vector r = b - apply(x);
+  out.residual = r.norm() / bnorm;
+  out.converged = out.residual <= tolerance;
+  return out;
+}
+
+}  // namespace
+
+StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options) {
+  const auto start = Clock::now();
+  if (model.options.law.rotations)
+    throw std::invalid_argument("the static solver has no rotational DOFs (set rotations off)");
+  StaticResult r;
+  const LinearNetwork net(model, options.strain);
+  const Eigen::SparseMatrix<double> K = net.stiffness();
+  r.matrix_nonzeros = K.nonZeros();
+  SpringFactor springs;
+  springs.compute(K);
+  if (springs.info() != Eigen::Success)
+    throw std::invalid_argument(
+        "the spring network is singular: some spheres or clusters are held by no bond");
+  r.factor_seconds = seconds_since(start);
+
+  const FixedPointMap map(model, net, springs, options.strain);
+  r.equations = map.size();
+  const Vector zero = Vector::Zero(map.size());
+  const Vector b = map(zero);  // the affine part of the map
+  auto linear_part = [&](const Vector& y) -> Vector { return map(y) - b; };
+  auto apply = [&](const Vector& y) -> Vector { return y - linear_part(y); };
+
+  const auto solve_start = Clock::now();
+  Vector x = b;  // one plain update from rest: exact for the standard law
+  const GmresOutcome g =
+      gmres(apply, b, x, options.tolerance, options.max_iterations, options.restart);
+  r.iterations = g.iterations;
+  r.residual = g.residual;
+  r.converged = g.converged;
+  r.solve_seconds = seconds_since(solve_start);
+
+  // Gain of the lagged update: the growth factor per update of its dominant mode, from the
+  // geometric mean of the last ten power iterations (robust to a complex pair).
+  if (options.gain_iterations > 0 &&
+      (model.options.law.poisson_term || model.options.law.shear_term)) {
+    Vector v = Vector::Ones(map.size());
+    for (long k = 0; k < v.size(); ++k) v(k) = std::sin(1.0 + 0.618 * double(k));  // deterministic
+    v.normalize();
+    std::vector<double> growth;
+    for (int it = 0; it < options.gain_iterations; ++it) {
+      Vector w = linear_part(v);
+      const double norm = w.norm();
+      growth.push_back(norm);
+      if (norm == 0) break;
+      v = w / norm;
+    }
+    const std::size_t n = growth.size(), tail = std::min<std::size_t>(10, n);
+    double log_sum = 0, log_prev = 0;
+    for (std::size_t k = n - tail; k < n; ++k) log_sum += std::log(std::max(growth[k], 1e-300));
+    r.feedback_gain = std::exp(log_sum / double(tail));
+    if (n >= 2 * tail) {
+      for (std::size_t k = n - 2 * tail; k < n - tail; ++k)
+        log_prev += std::log(std::max(growth[k], 1e-300));
+      r.feedback_gain_converged =
+          std::abs(log_sum - log_prev) / double(tail) < 0.01;  // under 1 % drift
+    }
+  }
+  if (!r.converged)
+    r.failure = "GMRES reached relative residual " + std::to_string(r.residual) + " after " +
+                std::to_string(r.iterations) + " iterations (tolerance " +
+                std::to_string(options.tolerance) + ")";
+
+  // The fixed point in the explicit solver's fields.
+  DemState& s = r.state;
+  s = initial_state(model);
+  s.u = map.displacements(x);
+  s.stress = map.stresses(x);
+  // Remove the mean horizontal translation (the explicit run keeps zero momentum).
+  if (model.options.platens == Platens::frictionless) {
+    double mass = 0;
+    Vec3 mean{};
+    for (std::size_t i = 0; i < s.u.size(); ++i) {
+      mean += model.mass[i] * s.u[i];
+      mass += model.mass[i];
+    }
+    mean = (1.0 / mass) * mean;
+    for (Vec3& u : s.u) u -= Vec3{mean.x, mean.y, 0.0};
+  }
+  std::vector<SymTensor> sum;
+  net.forces(s.u, s.stress, s.u, s.force, sum, &s.normal_force, &s.tangential_force);
+  for (std::size_t b2 = 0; b2 < model.bonds.size(); ++b2) {
+    const Vec3 n = (1.0 / model.bonds.initial_length[b2]) * model.offset0[b2];
+    const Vec3 du = s.u[model.bonds.j[b2]] - s.u[model.bonds.i[b2]];
+    s.shear_displacement[b2] = du - dot(n, du) * n;
+    s.previous_spring[b2] = model.kt[b2] * s.shear_displacement[b2];
+  }
+  for (std::size_t i = 0; i < s.stress.size(); ++i) s.stress[i] = sphere_stress(model, i, sum[i]);
+
+  const bool bonded = model.options.platens == Platens::bonded;
+  double unbalanced = 0, bond_force = 0;
+  for (std::size_t i = 0; i < model.spheres(); ++i) {
+    Vec3 f = s.force[i];
+    if (model.platen[i] != 0) {
+      f.z = 0;
+      if (bonded) f.x = f.y = 0;
+    }
+    unbalanced += norm(f);
+  }
+  for (std::size_t b2 = 0; b2 < model.bonds.size(); ++b2)
+    bond_force += std::sqrt(s.normal_force[b2] * s.normal_force[b2] +
+                            dot(s.tangential_force[b2], s.tangential_force[b2]));
+  r.unbalanced_ratio = bond_force > 0
+                           ? (unbalanced / double(model.spheres())) /
+                                 (bond_force / double(std::max<std::size_t>(1, model.bonds.size())))
+                           : 1.0;
+  r.wall_seconds = seconds_since(start);
+  return r;
+}
+
+}  // namespace demfem::dem

@@ -1,0 +1,49 @@
+// Static solver of the UCS test: the small-strain equilibrium of the bond network, solved
+// directly instead of by damped dynamics.
+//
+// The improved law feeds the previous step's sphere stress back into the bond forces (Eqs. 6,
+// 18). The paper's Section 3.2 says how an implicit scheme treats it: "step refers to the current
+// time step and the term is updated iteratively". One such update is the map
+//   u⁺ solves K u⁺ = f(σ, u)   (springs implicit, Poisson and shear terms from σ and u)
+//   σ⁺ = Eq. 10 of the forces at u⁺
+// whose fixed point is the explicit run's converged state. Iterating it plainly converges only
+// when its gain (spectral radius) is below 1, the very condition the explicit scheme needs
+// (method notes §6). We solve the fixed point with restarted GMRES instead, which needs only that
+// the fixed point exist (1 not an eigenvalue), and report the map's gain, estimated by power
+// iteration, to say whether the lagged (explicit) scheme could have reached it.
+#pragma once
+
+#include <string>
+
+#include "dem/explicit_solver.h"
+#include "dem/ucs_model.h"
+
+namespace demfem::dem {
+
+struct StaticOptions {
+  double strain = 1e-4;       // imposed compressive strain ε_z (shortening positive)
+  double tolerance = 1e-10;   // GMRES: relative residual of the fixed-point equations
+  int max_iterations = 2000;  // GMRES iterations in all (each one costs one sparse solve)
+  int restart = 60;           // Krylov vectors kept between restarts
+  int gain_iterations = 40;   // power iterations for the gain estimate (0: skip)
+};
+
+struct StaticResult {
+  DemState state;  // the fixed point, in the fields the explicit solver fills
+  bool converged = false;
+  int iterations = 0;         // GMRES iterations
+  double residual = 0;        // final relative residual
+  double feedback_gain = -1;  // spectral radius estimate of the lagged update (−1: not run)
+  bool feedback_gain_converged = false;
+  double unbalanced_ratio = 0;  // of the final state, as the explicit solver defines it
+  long equations = 0;           // unknowns of the fixed point: free displacements + 6 N stresses
+  long matrix_nonzeros = 0;     // of the spring stiffness matrix (lower triangle)
+  double factor_seconds = 0, solve_seconds = 0, wall_seconds = 0;
+  std::string failure;  // why it did not converge, empty if it did
+};
+
+// Throws std::invalid_argument for models it cannot solve (rotational DOFs, a singular spring
+// network: a sphere or a cluster held by nothing).
+StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options);
+
+}  // namespace demfem::dem
