@@ -120,8 +120,36 @@ class TerminalProgress {
 
 }  // namespace
 
+namespace {
+
+// The pairs whose power cells share a face: the neighbours the exact areas define.
+dem::BondList power_face_bonds(const dem::Packing& packing) {
+#ifdef DEMFEM_HAVE_CGAL
+  const compare::PowerDiagram d =
+      compare::compute_power_diagram(centres_of(packing), packing.radius,
+                                     {packing.box.size.x, packing.box.size.y, packing.box.size.z});
+  if (!d.invariants_ok) throw SolverError("power diagram for packing.bonds: " + d.diagnostics);
+  dem::BondList bonds;
+  for (const compare::PowerFace& f : d.faces) {
+    const double L0 = norm(packing.position[f.j] - packing.position[f.i]);
+    bonds.i.push_back(std::int32_t(f.i));
+    bonds.j.push_back(std::int32_t(f.j));
+    bonds.initial_length.push_back(L0);
+    bonds.initial_overlap.push_back(packing.radius[f.i] + packing.radius[f.j] - L0);
+  }
+  return bonds;
+#else
+  (void)packing;
+  throw InputError("packing.bonds", "\"power_faces\" needs a build with CGAL (compare/)");
+#endif
+}
+
+}  // namespace
+
 dem::BondList bonded_packing(const Scene& scene, const dem::Packing& packing) {
-  dem::BondList bonds = dem::find_bonds(packing, scene.packing.bond_tolerance);
+  dem::BondList bonds = scene.packing.bonds == "power_faces"
+                            ? power_face_bonds(packing)
+                            : dem::find_bonds(packing, scene.packing.bond_tolerance);
   check_connectivity(packing, bonds);
   return bonds;
 }
@@ -276,6 +304,10 @@ json run_dem_stage(const RunContext& ctx, const dem::Packing& packing, dem::Bond
   mo.stress_estimate = s.dem.stress_estimate == "fabric"
                            ? dem::ModelOptions::StressEstimate::fabric
                            : dem::ModelOptions::StressEstimate::volume;
+  mo.skin_extra_terms = s.dem.skin_extra_terms;
+  mo.shear_source = s.dem.shear_source == "strain" ? dem::ModelOptions::ShearSource::strain
+                                                   : dem::ModelOptions::ShearSource::stress;
+  mo.bound_shear_term = s.dem.bound_shear_term;
   const dem::Material material{s.material.E, s.material.nu, s.material.density};
   const std::size_t bond_count = bonds.size();
   const dem::UcsModel model =
@@ -292,6 +324,9 @@ json run_dem_stage(const RunContext& ctx, const dem::Packing& packing, dem::Bond
   j["mass_scaling"] = s.dem.mass_scaling;
   j["stress_relaxation"] = s.dem.stress_relaxation;
   j["stress_estimate"] = s.dem.stress_estimate;
+  j["skin_extra_terms"] = s.dem.skin_extra_terms;
+  j["shear_source"] = s.dem.shear_source;
+  j["bound_shear_term"] = s.dem.bound_shear_term;
 
   dem::DemState state;
   std::string not_measured;  // why nothing is measured, empty if the state is an answer

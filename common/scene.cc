@@ -78,6 +78,7 @@ Scene parse_scene(const nlohmann::json& json, const std::string& source_path) {
                 "] = " + format_value(s.specimen.size[k]) + " m into whole lattice intervals");
       }
     }
+    p.bonds = r.choice("bonds", {"gap", "power_faces"}, "gap");
     p.bond_tolerance = r.number("bond_tolerance", p.kind == "random" ? 0.05 : 1e-6);
     JsonReader::require(p.bond_tolerance > -1 && p.bond_tolerance < 1, r.key_path("bond_tolerance"),
                         "must be in (-1, 1), got " + format_value(p.bond_tolerance));
@@ -171,6 +172,9 @@ Scene parse_scene(const nlohmann::json& json, const std::string& source_path) {
                         "must be > 0, got " + std::to_string(d.max_steps));
     d.stability_study = r.boolean("stability_study", false);
     d.stress_estimate = r.choice("stress_estimate", {"volume", "fabric"}, "volume");
+    d.shear_source = r.choice("shear_source", {"stress", "strain"}, "stress");
+    d.skin_extra_terms = r.boolean("skin_extra_terms", true);
+    d.bound_shear_term = r.boolean("bound_shear_term", false);
     d.stress_relaxation = r.number("stress_relaxation", 1.0);
     JsonReader::require(d.stress_relaxation > 0 && d.stress_relaxation <= 1,
                         r.key_path("stress_relaxation"),

@@ -24,6 +24,7 @@ struct Scene {
     double diameter = 0;           // m (mean diameter for random)
     double spacing = 0;            // lattice spacing / constant, m (default: diameter)
     std::string file;              // HDF5 packing for kind = file (relative to the scene)
+    std::string bonds = "gap";     // gap (bond_tolerance) | power_faces (power-diagram neighbours)
     double bond_tolerance = 1e-6;  // bond if gap <= tol * (R1 + R2) / 2
     // random
     std::string distribution = "uniform";  // uniform | lognormal | discrete
@@ -59,6 +60,9 @@ struct Scene {
     bool stability_study = false;
     double stress_relaxation = 1.0;
     std::string stress_estimate = "volume";  // volume | fabric
+    std::string shear_source = "stress";     // stress (the paper) | strain
+    bool skin_extra_terms = true;            // extra terms on bonds of skin spheres
+    bool bound_shear_term = false;           // bound Eq. 18's correction by |A tau|
   } dem;
 
   struct Load {

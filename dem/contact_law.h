@@ -55,6 +55,18 @@ inline Vec3 shear_force(Vec3 spring_force, double area, Vec3 previous_traction,
   return spring_force + area * previous_traction - previous_spring_force;
 }
 
+// Eq. 18's correction A τ − (k_t δ_t)_step, bounded in magnitude by |A τ| (the choice of the
+// authors' code, Kratos DEM_KDEM, method notes §9; not in the paper). Returns the force on i
+// with the bound applied.
+inline Vec3 bounded_shear_force(Vec3 spring_force, double area, Vec3 previous_traction,
+                                Vec3 previous_spring_force) {
+  const Vec3 target = area * previous_traction;
+  Vec3 correction = target - previous_spring_force;
+  const double limit = norm(target), size = norm(correction);
+  if (size > limit) correction = (limit / size) * correction;
+  return spring_force + correction;
+}
+
 // Eq. 10 (one contact): the contribution l ⊗ F of a contact to Σ l_i ⊗ F_i, symmetrised.
 inline SymTensor stress_contribution(Vec3 branch, Vec3 force) {
   return symmetric_outer(branch, force);

@@ -31,11 +31,17 @@ void evaluate_bond_forces(const UcsModel& model, DemState& state, double dt) {
   const bool poisson = model.options.law.poisson_term;
   const bool shear = model.options.law.shear_term;
   const bool rotations = model.options.law.rotations;
+  const bool skin_terms = model.options.skin_extra_terms;
+  const bool bounded = model.options.bound_shear_term;
   const double nu = model.material.nu;
   std::vector<SymTensor>& stress_sum = state.stress_sum;
   stress_sum.assign(ns, SymTensor{});  // reuses its storage: no allocation per step
   std::fill(state.force.begin(), state.force.end(), Vec3{});
   if (rotations) std::fill(state.moment.begin(), state.moment.end(), Vec3{});
+  const bool strain_source =
+      shear && model.options.shear_source == ModelOptions::ShearSource::strain;
+  if (strain_source) displacement_gradients(model, state.u, state.gradient);
+  const double G = shear_modulus(model.material.E, nu);
   const auto* bi = model.bonds.i.data();
   const auto* bj = model.bonds.j.data();
   for (std::size_t b = 0; b < nb; ++b) {
@@ -45,10 +51,12 @@ void evaluate_bond_forces(const UcsModel& model, DemState& state, double dt) {
     const Vec3 n = (1.0 / length) * d;
     const double li = model.branch_i[b], lj = model.branch_j[b];
     const SymTensor bond_stress = 0.5 * (state.stress[i] + state.stress[j]);
+    const bool extra = skin_terms || !(model.skin[i] || model.skin[j]);
 
     const double indentation = model.bonds.initial_length[b] - length;
-    const double fn = normal_force(
-        model.kn[b], indentation, poisson ? poisson_force(model.area[b], nu, bond_stress, n) : 0.0);
+    const double fn =
+        normal_force(model.kn[b], indentation,
+                     poisson && extra ? poisson_force(model.area[b], nu, bond_stress, n) : 0.0);
 
     // Relative velocity of the contact point (j relative to i).
     Vec3 dv = state.v[j] - state.v[i];
@@ -59,10 +67,15 @@ void evaluate_bond_forces(const UcsModel& model, DemState& state, double dt) {
     state.shear_displacement[b] = dt_shear;
     const Vec3 spring = model.kt[b] * dt_shear;
     Vec3 ft = spring;
-    if (shear) {
+    if (shear && extra && strain_source) {
+      ft = spring +
+           strain_shear_correction(state.gradient[i], state.gradient[j], n, model.area[b], G);
+    } else if (shear && extra) {
       Vec3 previous = state.previous_spring[b];
       previous -= dot(previous, n) * n;
-      ft = shear_force(spring, model.area[b], tangential_traction(bond_stress, n), previous);
+      const Vec3 traction = tangential_traction(bond_stress, n);
+      ft = bounded ? bounded_shear_force(spring, model.area[b], traction, previous)
+                   : shear_force(spring, model.area[b], traction, previous);
     }
     state.previous_spring[b] = spring;
     state.normal_force[b] = fn;

@@ -3,6 +3,7 @@
 // smooth displacement ramp and held until the unbalanced force ratio falls below a tolerance.
 #pragma once
 
+#include <array>
 #include <functional>
 #include <string>
 #include <vector>
@@ -31,6 +32,7 @@ struct DemState {
   std::vector<double> normal_force;      // per bond, compression positive
   std::vector<Vec3> tangential_force;    // per bond, on sphere i
   std::vector<SymTensor> stress_sum;     // scratch: Σ l ⊗ F of the evaluation in progress
+  std::vector<std::array<double, 9>> gradient;  // scratch: displacement gradients (strain source)
 };
 
 struct ExplicitResult {

@@ -105,20 +105,27 @@ class LinearNetwork {
     const bool poisson = model_.options.law.poisson_term;
     const bool shear = model_.options.law.shear_term;
     const double nu = model_.material.nu;
+    const bool strain_source =
+        shear && model_.options.shear_source == ModelOptions::ShearSource::strain;
+    if (strain_source) displacement_gradients(model_, lag_u, gradient_);
+    const double G = shear_modulus(model_.material.E, nu);
     force.assign(model_.spheres(), Vec3{});
     stress_sum.assign(model_.spheres(), SymTensor{});
     for (std::size_t b = 0; b < model_.bonds.size(); ++b) {
       const int i = model_.bonds.i[b], j = model_.bonds.j[b];
       const Vec3 n = normal_[b];
       const SymTensor bond_stress = 0.5 * (lag_stress[i] + lag_stress[j]);
+      const bool extra = model_.options.skin_extra_terms || !(model_.skin[i] || model_.skin[j]);
       const Vec3 du = u[j] - u[i];
       const double stretch = dot(n, du);
       const double fn =
           normal_force(model_.kn[b], -stretch,
-                       poisson ? poisson_force(model_.area[b], nu, bond_stress, n) : 0.0);
+                       poisson && extra ? poisson_force(model_.area[b], nu, bond_stress, n) : 0.0);
       const Vec3 spring = model_.kt[b] * (du - stretch * n);
       Vec3 ft = spring;
-      if (shear) {
+      if (shear && extra && strain_source) {
+        ft = spring + strain_shear_correction(gradient_[i], gradient_[j], n, model_.area[b], G);
+      } else if (shear && extra) {
         const Vec3 lag_du = lag_u[j] - lag_u[i];
         const Vec3 lag_spring = model_.kt[b] * (lag_du - dot(n, lag_du) * n);
         ft = shear_force(spring, model_.area[b], tangential_traction(bond_stress, n), lag_spring);
@@ -162,6 +169,7 @@ class LinearNetwork {
   }
 
   const UcsModel& model_;
+  mutable std::vector<std::array<double, 9>> gradient_;
   std::vector<Vec3> normal_;
   std::vector<long> dof_;
   std::vector<double> prescribed_;
@@ -306,6 +314,8 @@ StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options)
   const auto start = Clock::now();
   if (model.options.law.rotations)
     throw std::invalid_argument("the static solver has no rotational DOFs (set rotations off)");
+  if (model.options.bound_shear_term)
+    throw std::invalid_argument("the bounded shear term is not linear: use the explicit solver");
   StaticResult r;
   const LinearNetwork net(model, options.strain);
   const Eigen::SparseMatrix<double> K = net.stiffness();

@@ -2,12 +2,34 @@
 
 #include <Eigen/Dense>
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
 #include "dem/contact_law.h"
 
 namespace demfem::dem {
+
+namespace {
+
+// Pseudo-inverse of a symmetric 3x3 tensor: a sphere whose bonds do not span 3D (one bond, or
+// coplanar bonds) gets nothing in the missing directions instead of an unbounded value.
+std::array<double, 9> symmetric_pseudo_inverse(const SymTensor& f) {
+  Eigen::Matrix3d a;
+  a << f.xx, f.xy, f.xz, f.xy, f.yy, f.yz, f.xz, f.yz, f.zz;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(a);
+  const Eigen::Vector3d w = eig.eigenvalues();
+  Eigen::Vector3d inv = Eigen::Vector3d::Zero();
+  for (int k = 0; k < 3; ++k)
+    if (w(k) > 1e-8 * w.cwiseAbs().maxCoeff()) inv(k) = 1.0 / w(k);
+  const Eigen::Matrix3d p = eig.eigenvectors() * inv.asDiagonal() * eig.eigenvectors().transpose();
+  std::array<double, 9> out;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) out[3 * r + c] = p(r, c);
+  return out;
+}
+
+}  // namespace
 
 UcsModel make_ucs_model(Packing packing, BondList bonds, std::vector<double> areas,
                         const Material& material, const ModelOptions& options) {
@@ -44,27 +66,24 @@ UcsModel make_ucs_model(Packing packing, BondList bonds, std::vector<double> are
       fabric[bonds.j[b]] += (areas[b] * m.branch_j[b]) * nn;
     }
     m.inverse_fabric.resize(ns);
-    for (std::size_t s = 0; s < ns; ++s) {
-      const SymTensor& f = fabric[s];
-      Eigen::Matrix3d a;
-      a << f.xx, f.xy, f.xz, f.xy, f.yy, f.yz, f.xz, f.yz, f.zz;
-      // Pseudo-inverse: a sphere whose bonds do not span 3D (one bond, or coplanar bonds) has
-      // no stress in the missing directions, instead of an unbounded one.
-      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(a);
-      const Eigen::Vector3d w = eig.eigenvalues();
-      Eigen::Vector3d inv = Eigen::Vector3d::Zero();
-      for (int k = 0; k < 3; ++k)
-        if (w(k) > 1e-8 * w.cwiseAbs().maxCoeff()) inv(k) = 1.0 / w(k);
-      const Eigen::Matrix3d p =
-          eig.eigenvectors() * inv.asDiagonal() * eig.eigenvectors().transpose();
-      for (int r = 0; r < 3; ++r)
-        for (int c = 0; c < 3; ++c) m.inverse_fabric[s][3 * r + c] = p(r, c);
+    for (std::size_t s = 0; s < ns; ++s) m.inverse_fabric[s] = symmetric_pseudo_inverse(fabric[s]);
+  }
+  if (options.shear_source == ModelOptions::ShearSource::strain) {
+    std::vector<SymTensor> dd(ns);
+    for (std::size_t b = 0; b < nb; ++b) {
+      const SymTensor t = symmetric_outer(m.offset0[b], m.offset0[b]);
+      dd[bonds.i[b]] += t;
+      dd[bonds.j[b]] += t;
     }
+    m.inverse_neighbour_fabric.resize(ns);
+    for (std::size_t s = 0; s < ns; ++s)
+      m.inverse_neighbour_fabric[s] = symmetric_pseudo_inverse(dd[s]);
   }
   constexpr double pi = 3.14159265358979323846;
   m.mass.resize(ns);
   m.inertia.resize(ns);
   m.platen.assign(ns, 0);
+  m.skin.assign(ns, 0);
   for (std::size_t s = 0; s < ns; ++s) {
     const double R = packing.radius[s];
     const double sphere_volume = 4.0 / 3.0 * pi * R * R * R;
@@ -75,12 +94,49 @@ UcsModel make_ucs_model(Packing packing, BondList bonds, std::vector<double> are
     const double z = packing.position[s].z;
     if (z <= options.face_tolerance * R) m.platen[s] = -1;
     if (z >= packing.box.size.z - options.face_tolerance * R) m.platen[s] = 1;
+    const Vec3 p = packing.position[s], L = packing.box.size;
+    const double to_face = std::min({p.x, p.y, p.z, L.x - p.x, L.y - p.y, L.z - p.z});
+    m.skin[s] = to_face < R * (1.0 + options.face_tolerance);
   }
   m.coordination = coordination(bonds, ns);
   m.area = std::move(areas);
   m.bonds = std::move(bonds);
   m.packing = std::move(packing);
   return m;
+}
+
+void displacement_gradients(const UcsModel& model, const std::vector<Vec3>& u,
+                            std::vector<std::array<double, 9>>& gradient) {
+  const std::size_t ns = model.spheres();
+  std::vector<std::array<double, 9>> sum(ns, std::array<double, 9>{});
+  for (std::size_t b = 0; b < model.bonds.size(); ++b) {
+    const int i = model.bonds.i[b], j = model.bonds.j[b];
+    const Vec3 du = u[j] - u[i], d = model.offset0[b];
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) {
+        const double t = du[r] * d[c];  // the same for both ends: (−Δu) ⊗ (−d)
+        sum[i][3 * r + c] += t;
+        sum[j][3 * r + c] += t;
+      }
+  }
+  gradient.resize(ns);
+  for (std::size_t s = 0; s < ns; ++s) {
+    const auto& k = model.inverse_neighbour_fabric[s];
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c)
+        gradient[s][3 * r + c] =
+            sum[s][3 * r] * k[c] + sum[s][3 * r + 1] * k[3 + c] + sum[s][3 * r + 2] * k[6 + c];
+  }
+}
+
+Vec3 strain_shear_correction(const std::array<double, 9>& gradient_i,
+                             const std::array<double, 9>& gradient_j, Vec3 n, double area,
+                             double G) {
+  Vec3 g{};  // H̄ᵀ n: g_b = Σ_a H̄_ab n_a, whose tangential part is ∂u_n/∂x_t
+  for (int a = 0; a < 3; ++a)
+    for (int c = 0; c < 3; ++c)
+      g[c] += 0.5 * (gradient_i[3 * a + c] + gradient_j[3 * a + c]) * n[a];
+  return (area * G) * (g - dot(g, n) * n);
 }
 
 SymTensor sphere_stress(const UcsModel& model, std::size_t s, const SymTensor& sum) {

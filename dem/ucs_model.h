@@ -37,6 +37,15 @@ struct ModelOptions {
   // volume: Eq. 10 with V of Eq. 11 (the paper). fabric: (Σ A|l| n⊗n)⁻¹ Σ l⊗F, which recovers
   // the stress s exactly whenever every bond carries A s n, whatever the cell's shape.
   enum class StressEstimate { volume, fabric } stress_estimate = StressEstimate::volume;
+  // Where Eq. 17's ∂u_z'/∂x' comes from: `stress`, the paper's τ/G − δ/L from the lagged stress
+  // of the surroundings (gain ≈ 1 feedback, method notes §6); or `strain`, the same derivative
+  // read from the least-squares displacement gradient of the surroundings (no stress feedback).
+  enum class ShearSource { stress, strain } shear_source = ShearSource::stress;
+  // false: bonds with a skin sphere (ball reaching a face) get neither extra term, as in the
+  // authors' code (method notes §9); true: every bond gets them (the paper is silent).
+  bool skin_extra_terms = true;
+  // Bound Eq. 18's correction by |A τ| (bounded_shear_force, the authors' code).
+  bool bound_shear_term = false;
 };
 
 struct UcsModel {
@@ -51,8 +60,10 @@ struct UcsModel {
   // per sphere
   std::vector<double> volume;                         // Eq. 11
   std::vector<std::array<double, 9>> inverse_fabric;  // (Σ A|l| n⊗n)⁻¹ per sphere (fabric)
+  std::vector<std::array<double, 9>> inverse_neighbour_fabric;  // (Σ d⊗d)⁻¹ (shear_source strain)
   std::vector<double> mass, inertia;
   std::vector<std::int8_t> platen;  // −1 bottom, +1 top, 0 free
+  std::vector<char> skin;           // the ball reaches a face of the box
   std::vector<int> coordination;
 
   std::size_t spheres() const { return packing.size(); }
@@ -61,6 +72,17 @@ struct UcsModel {
 // Builds stiffnesses, Eq. 11 volumes, masses and platen flags; areas are given per bond.
 UcsModel make_ucs_model(Packing packing, BondList bonds, std::vector<double> areas,
                         const Material& material, const ModelOptions& options);
+
+// The displacement gradient H_ab = ∂u_a/∂x_b around each sphere: least squares over its bonded
+// neighbours, H = (Σ Δu ⊗ d)(Σ d ⊗ d)⁻¹ with d = X_j − X_i (exact for a uniform field). Row-major.
+void displacement_gradients(const UcsModel& model, const std::vector<Vec3>& u,
+                            std::vector<std::array<double, 9>>& gradient);
+
+// Eq. 17 with ∂u_z'/∂x' from the gradient H̄ of the surroundings: the shear-term correction
+// A G (H̄ᵀ n)_t on sphere i (shear_source = strain).
+Vec3 strain_shear_correction(const std::array<double, 9>& gradient_i,
+                             const std::array<double, 9>& gradient_j, Vec3 n, double area,
+                             double G);
 
 // Eq. 10: the sphere's stress from Σ l ⊗ F of its bonds, over V of Eq. 11 (or through the
 // inverse fabric with `stress_estimate = fabric`).
