@@ -321,6 +321,9 @@ StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options)
   const Eigen::SparseMatrix<double> K = net.stiffness();
   r.matrix_nonzeros = K.nonZeros();
   SpringFactor springs;
+#ifdef DEMFEM_HAVE_CHOLMOD
+  springs.cholmod().print = 0;  // a singular network is reported below, in one line
+#endif
   springs.compute(K);
   if (springs.info() != Eigen::Success)
     throw std::invalid_argument(
