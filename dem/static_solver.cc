@@ -9,6 +9,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <stdexcept>
 
 #include "dem/contact_law.h"
@@ -329,6 +331,13 @@ StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options)
     throw std::invalid_argument(
         "the spring network is singular: some spheres or clusters are held by no bond");
   r.factor_seconds = seconds_since(start);
+#ifdef DEMFEM_HAVE_CHOLMOD
+  if (std::getenv("DEMFEM_CHOLMOD_STATS"))
+    std::fprintf(stderr, "cholmod: n %ld lnz %.3g flops %.3g ordering %d selected %d\n",
+                 long(K.rows()), springs.cholmod().lnz, springs.cholmod().fl,
+                 springs.cholmod().method[springs.cholmod().selected].ordering,
+                 springs.cholmod().selected);
+#endif
 
   const FixedPointMap map(model, net, springs, options.strain);
   r.equations = map.size();
