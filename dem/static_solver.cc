@@ -144,10 +144,13 @@ class LinearNetwork {
   }
 
  private:
-  // Frictionless platens leave the x and y translations free, and (once the shear term replaces
-  // the tangential springs by the surroundings' stress) the rotation about z. Three supports
-  // remove them; the load is self-equilibrated in x, y and about z, so their reactions vanish
-  // and the answer is the unconstrained one up to a rigid motion.
+  // Frictionless platens leave the x and y translations free, and the fixed point of the
+  // improved law (either shear source) leaves the rotation about z free as well: the correction
+  // cancels the springs' resistance to a rigid rotation. Three supports remove them: x and y of
+  // the sphere nearest the centre, y of one beside it. The load is self-equilibrated, so the
+  // first two carry no reaction; the third carries the net couple of the tangential bond forces
+  // (pairs of opposite forces a bond length apart, with no rotational DOFs to balance them),
+  // which a free specimen would turn under. It is small and shows in the unbalanced ratio.
   void pin_rigid_modes(std::vector<char>& fixed) const {
     const Vec3 centre = 0.5 * model_.packing.box.size;
     const Vec3 aside = centre + Vec3{0.25 * model_.packing.box.size.x, 0.0, 0.0};
