@@ -175,6 +175,8 @@ Scene parse_scene(const nlohmann::json& json, const std::string& source_path) {
     d.shear_source = r.choice("shear_source", {"stress", "strain"}, "stress");
     d.skin_extra_terms = r.boolean("skin_extra_terms", true);
     d.bound_shear_term = r.boolean("bound_shear_term", false);
+    JsonReader::require(!(d.solver == "static" && d.bound_shear_term), r.key_path("solver"),
+                        "\"static\" solves a linear law: bound_shear_term must be false");
     d.stress_relaxation = r.number("stress_relaxation", 1.0);
     JsonReader::require(d.stress_relaxation > 0 && d.stress_relaxation <= 1,
                         r.key_path("stress_relaxation"),
