@@ -14,3 +14,10 @@ add_test(NAME app.unstable_is_reported
                  ${CMAKE_CURRENT_SOURCE_DIR}/unstable_nu05.json ${CMAKE_CURRENT_BINARY_DIR}/unstable)
 add_test(NAME app.help COMMAND ${DEMFEM_EXE} --help)
 set_tests_properties(app.unstable_is_reported app.help PROPERTIES TIMEOUT 120)
+if(TARGET demfem_power)
+  add_test(NAME app.random_exact_cells
+           COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_random_exact_cells.py ${DEMFEM_EXE}
+                   ${CMAKE_CURRENT_SOURCE_DIR}/small_random_exact_cells.json
+                   ${CMAKE_CURRENT_BINARY_DIR}/random_exact)
+  set_tests_properties(app.random_exact_cells PROPERTIES TIMEOUT 120)
+endif()
