@@ -84,6 +84,27 @@ def main():
                     print(f"running {name} with exact areas ...", file=sys.stderr, flush=True)
                     x = run(args.demfem, exact_scene, exact_out)
                 xd = x.get("dem", {})
+                # Exact cells solved statically (a fourth column): bonds = power-diagram faces,
+                # exact areas, the law's fixed point by GMRES. Not on the cartesian cube, whose
+                # cells are its lattice's (the exact-area column) and whose 390k unknowns a direct
+                # factorisation does not fit.
+                cd = {}
+                if packing != "cartesian":
+                    cells_out = os.path.join(args.runs + "-cells", name)
+                    if args.reuse and os.path.exists(os.path.join(cells_out, "summary.json")):
+                        c = json.load(open(os.path.join(cells_out, "summary.json")))
+                    else:
+                        scene_json = json.load(open(scene))
+                        scene_json["packing"]["bonds"] = "power_faces"
+                        scene_json["dem"]["area_model"] = "exact"
+                        scene_json["dem"]["solver"] = "static"
+                        os.makedirs(args.runs + "-cells", exist_ok=True)
+                        cells_scene = os.path.join(args.runs + "-cells", name + ".json")
+                        json.dump(scene_json, open(cells_scene, "w"), indent=2)
+                        print(f"running {name} on exact cells, static ...", file=sys.stderr,
+                              flush=True)
+                        c = run(args.demfem, cells_scene, cells_out)
+                    cd = c.get("dem", {})
                 row = {
                     "scene": name, "packing": packing, "law": law, "nu_input": nu,
                     "paper_E_error_pct": PAPER[(packing, law, nu)][0],
@@ -100,6 +121,10 @@ def main():
                     "nu_interior_error": d.get("nu_interior_error"),
                     "exact_stable": xd.get("stable"), "exact_unstable_step": xd.get("unstable_step"),
                     "exact_E_error": xd.get("E_error"), "exact_nu_error": xd.get(measure + "_error"),
+                    "cells_converged": cd.get("converged"),
+                    "cells_E_error": cd.get("E_error"), "cells_nu_error": cd.get(measure + "_error"),
+                    "cells_nu_faces_error": cd.get("nu_faces_error"),
+                    "cells_solve_seconds": cd.get("solve_seconds"),
                     "wall_seconds": round(s.get("wall", 0), 1), "error": s.get("error"),
                     "commit": s.get("demfem", {}).get("commit"),
                 }
@@ -121,11 +146,15 @@ def write(rows, out):
              "packing); the other measures follow. Interior = spheres at least two mean "
              "diameters from every face (E: platen stress over the interior's fitted strain). The "
              "last two columns rerun the same scene on the exact power-diagram areas "
-             "(`dem.area_model = exact`, CGAL).", ""]
+             "(`dem.area_model = exact`, CGAL). The last three rerun it on exact cells with the static "
+             "solver: bonds = the power-diagram faces (`packing.bonds = power_faces`), exact areas, "
+             "`dem.solver = static` (ν by the paper's measure, then by the side faces); not run on "
+             "the cartesian cube, whose cells are the lattice's (see the exact-area column). "
+             "reports/random-study.md varies the random specimen further.", ""]
     for nu in (0.2, 0.35):
         lines += [f"## ν = {nu} (Table {2 if nu == 0.2 else 3})", "",
-                  "| packing | law | E error | paper | ν error | paper | ν measure | ν diag | ν bonds | ν faces | E interior | ν interior | steps | wall s | exact areas: E | exact: ν |",
-                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+                  "| packing | law | E error | paper | ν error | paper | ν measure | ν diag | ν bonds | ν faces | E interior | ν interior | steps | wall s | exact areas: E | exact: ν | exact cells, static: E | ν | ν faces |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for r in rows:
             if r["nu_input"] != nu:
                 continue
@@ -135,6 +164,13 @@ def write(rows, out):
                 exact = f"| unstable at step {r['exact_unstable_step']} | |"
             else:
                 exact = f"| {pct(r['exact_E_error'])} | {pct(r['exact_nu_error'])} |"
+            if r["cells_converged"] is None:
+                exact += " — | — | — |"
+            elif not r["cells_converged"]:
+                exact += " no fixed point | | |"
+            else:
+                exact += (f" {pct(r['cells_E_error'])} | {pct(r['cells_nu_error'])} | "
+                          f"{pct(r['cells_nu_faces_error'])} |")
             if r["error"]:
                 lines.append(f"| {r['packing']} | {r['law']} | error: {r['error']} |||||||||||| {r['wall_seconds']} |")
                 continue
