@@ -147,6 +147,21 @@ def main():
                 sc["name"] = name
                 jobs.append(("specimen", f"{key}_{source}", f"{label}, {source} source", nu, sc,
                              name))
+    # The 1 cm specimen (92,088 spheres) takes minutes to generate: make it once, then share it.
+    fine = [j for j in jobs if j[1].startswith("lognormal_d1")]
+    if fine:
+        packing_file = os.path.join(args.runs, "lognormal_d1_packing.h5")
+        if not os.path.exists(packing_file):
+            os.makedirs(args.runs, exist_ok=True)
+            gen = copy.deepcopy(fine[0][4])
+            gen_path = os.path.join(args.runs, "lognormal_d1_packing.json")
+            json.dump(gen, open(gen_path, "w"), indent=2)
+            print("generating the 1 cm packing ...", file=sys.stderr, flush=True)
+            subprocess.run([args.demfem, "packing", gen_path, "--out", packing_file], check=True,
+                           capture_output=True)
+        for j in fine:
+            j[4]["packing"] = {"kind": "file", "file": os.path.abspath(packing_file),
+                               "bonds": "power_faces"}
     results = {}
     with concurrent.futures.ThreadPoolExecutor(max_workers=args.jobs) as pool:
         futures = {pool.submit(run, args.demfem, j[4], args.runs, j[5], args.reuse): j
