@@ -1,6 +1,9 @@
 #include "apps/pipeline.h"
 
 #include <unistd.h>
+#ifdef _OPENMP
+#include <omp.h>
+#endif
 
 #include <chrono>
 #include <cmath>
@@ -210,7 +213,11 @@ json provenance(const RunContext& ctx) {
 #elif defined(__GNUC__)
   p["compiler"] = std::string("gcc ") + __VERSION__;
 #endif
+#ifdef _OPENMP
+  p["threads"] = omp_get_max_threads();  // the explicit DEM's OpenMP threads (OMP_NUM_THREADS)
+#else
   p["threads"] = 1;
+#endif
   p["mpi_ranks"] = ctx.mpi_size;
   p["seed"] = ctx.scene.packing.seed;
   return p;

@@ -27,24 +27,26 @@ DemState initial_state(const UcsModel& model) {
 }
 
 void evaluate_bond_forces(const UcsModel& model, DemState& state, double dt) {
-  const std::size_t ns = model.spheres(), nb = model.bonds.size();
+  const long ns = long(model.spheres()), nb = long(model.bonds.size());
   const bool poisson = model.options.law.poisson_term;
   const bool shear = model.options.law.shear_term;
   const bool rotations = model.options.law.rotations;
   const bool skin_terms = model.options.skin_extra_terms;
   const bool bounded = model.options.bound_shear_term;
   const double nu = model.material.nu;
-  std::vector<SymTensor>& stress_sum = state.stress_sum;
-  stress_sum.assign(ns, SymTensor{});  // reuses its storage: no allocation per step
-  std::fill(state.force.begin(), state.force.end(), Vec3{});
-  if (rotations) std::fill(state.moment.begin(), state.moment.end(), Vec3{});
   const bool strain_source =
       shear && model.options.shear_source == ModelOptions::ShearSource::strain;
   if (strain_source) displacement_gradients(model, state.u, state.gradient);
   const double G = shear_modulus(model.material.E, nu);
   const auto* bi = model.bonds.i.data();
   const auto* bj = model.bonds.j.data();
-  for (std::size_t b = 0; b < nb; ++b) {
+  state.bond_result.resize(std::size_t(nb));  // keeps its storage: no allocation per step
+  state.stress_sum.resize(std::size_t(ns));
+
+  // Pass 1, over bonds: each bond's force from its two spheres' state; every write is the
+  // bond's own, so the pass runs in parallel without races.
+#pragma omp parallel for schedule(static)
+  for (long b = 0; b < nb; ++b) {
     const int i = bi[b], j = bj[b];
     const Vec3 d = model.offset0[b] + state.u[j] - state.u[i];
     const double length = norm(d);
@@ -80,25 +82,34 @@ void evaluate_bond_forces(const UcsModel& model, DemState& state, double dt) {
     state.previous_spring[b] = spring;
     state.normal_force[b] = fn;
     state.tangential_force[b] = ft;
-
-    const Vec3 f_on_i = ft - fn * n;
-    state.force[i] += f_on_i;
-    state.force[j] -= f_on_i;
-    // l_i = li n, l_j = −lj n and F_j = −F_i: both contributions are n ⊗ F_i scaled.
-    const SymTensor nf = stress_contribution(n, f_on_i);
-    stress_sum[i] += li * nf;
-    stress_sum[j] += lj * nf;
-    if (rotations) {
-      const Vec3 nxt = cross(n, ft);
-      state.moment[i] += li * nxt;
-      state.moment[j] += lj * nxt;
-    }
+    state.bond_result[b] = {ft - fn * n, n};  // force on i (−this on j), current normal
   }
-  // The lagged stress that feeds the next evaluation (Eqs. 6, 18), optionally relaxed: a
-  // fraction β of the new value (β = 1 is the paper's scheme). The static answer is the same.
+
+  // Pass 2, over spheres: each sphere gathers its bonds in the fixed order of its bond list.
+  // Nothing is scattered, so the sums are the same, bit for bit, for any number of threads.
+  // l_i = li n, l_j = −lj n and F_j = −F_i: both ends add n ⊗ F_i scaled (Eq. 10), and both
+  // ends get the moment l n × F_t with their own l.
   const double beta = model.options.stress_relaxation;
-  for (std::size_t s = 0; s < ns; ++s) {
-    const SymTensor fresh = sphere_stress(model, s, stress_sum[s]);
+#pragma omp parallel for schedule(static)
+  for (long s = 0; s < ns; ++s) {
+    Vec3 force{}, moment{};
+    SymTensor sum{};
+    for (int k = model.sphere_bond_offset[s]; k < model.sphere_bond_offset[s + 1]; ++k) {
+      const int entry = model.sphere_bonds[k];
+      const int b = entry >= 0 ? entry : ~entry;
+      const DemState::BondResult& r = state.bond_result[b];
+      const double l = model.sphere_bond_branch[k];  // |l| of this end
+      const double sign = entry >= 0 ? 1.0 : -1.0;   // the force on j is −F_i
+      force += sign * r.force;
+      sum += l * stress_contribution(r.normal, r.force);
+      if (rotations) moment += l * cross(r.normal, state.tangential_force[b]);
+    }
+    state.force[s] = force;
+    if (rotations) state.moment[s] = moment;
+    state.stress_sum[s] = sum;
+    // The lagged stress that feeds the next evaluation (Eqs. 6, 18), optionally relaxed: a
+    // fraction β of the new value (β = 1 is the paper's scheme). The static answer is the same.
+    const SymTensor fresh = sphere_stress(model, std::size_t(s), sum);
     state.stress[s] = beta == 1.0 ? fresh : beta * fresh + (1.0 - beta) * state.stress[s];
   }
 }
@@ -190,6 +201,7 @@ ExplicitResult run_ucs_explicit(const UcsModel& model, const ExplicitOptions& op
     const double t = step * dt;
     const double platen_velocity =
         platen_travel * (ramp(t + dt, r.ramp_time) - ramp(t, r.ramp_time)) / dt;
+#pragma omp parallel for schedule(static)
     for (std::size_t i = 0; i < ns; ++i) {
       Vec3& v = s.v[i];
       v = keep * v + (gain * inv_mass[i]) * s.force[i];

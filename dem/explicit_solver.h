@@ -32,6 +32,10 @@ struct DemState {
   std::vector<double> normal_force;      // per bond, compression positive
   std::vector<Vec3> tangential_force;    // per bond, on sphere i
   std::vector<SymTensor> stress_sum;     // scratch: Σ l ⊗ F of the evaluation in progress
+  struct BondResult {
+    Vec3 force, normal;  // force on sphere i, current unit normal
+  };
+  std::vector<BondResult> bond_result;          // scratch: per bond, written by the bond pass
   std::vector<std::array<double, 9>> gradient;  // scratch: displacement gradients (strain source)
 };
 

@@ -65,6 +65,11 @@ struct UcsModel {
   std::vector<std::int8_t> platen;  // −1 bottom, +1 top, 0 free
   std::vector<char> skin;           // the ball reaches a face of the box
   std::vector<int> coordination;
+  // Each sphere's bonds, in bond order: entries b (the sphere is end i) or ~b (end j), sphere s
+  // owning [sphere_bond_offset[s], sphere_bond_offset[s + 1]). Lets forces be gathered, not
+  // scattered (deterministic in parallel).
+  std::vector<int> sphere_bond_offset, sphere_bonds;
+  std::vector<double> sphere_bond_branch;  // |l| of the sphere's end, per entry
 
   std::size_t spheres() const { return packing.size(); }
 };

@@ -86,3 +86,36 @@ TEST(Measure, Eq26OnAStretchedLine) {
   EXPECT_FALSE(poisson_ratio_between({1, 0, 0}, {1.1, 0, 0}, nu));  // horizontal: undefined
   EXPECT_DOUBLE_EQ(macro_young_modulus(1e3, 0.25, 1e-4), 4e7);
 }
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+TEST(UcsThreads, OneAndTwoThreadsGiveTheSameBits) {
+  // Forces are gathered per sphere in a fixed order (no scatter), so the thread count cannot
+  // change a single bit of the state.
+  const Packing p = staggered_packing({{0.06, 0.06, 0.06}}, 0.01, 0.01);
+  const BondList b = find_bonds(p, 1e-6);
+  const UcsModel m =
+      make_ucs_model(p, b, bond_areas(p, b, AreaOptions{}), Material{1e9, 0.3, 2500}, {});
+  ExplicitOptions eo;
+  eo.max_steps = 400;
+  eo.tolerance = 1e-30;
+  auto run_with = [&](int threads) {
+#ifdef _OPENMP
+    omp_set_num_threads(threads);
+#else
+    (void)threads;
+#endif
+    return run_ucs_explicit(m, eo);
+  };
+  const ExplicitResult one = run_with(1), two = run_with(2);
+  ASSERT_EQ(one.steps, two.steps);
+  for (std::size_t i = 0; i < m.spheres(); ++i) {
+    for (int c = 0; c < 3; ++c) {
+      EXPECT_EQ(one.state.u[i][c], two.state.u[i][c]);
+      EXPECT_EQ(one.state.force[i][c], two.state.force[i][c]);
+    }
+    EXPECT_EQ(one.state.stress[i].xy, two.state.stress[i].xy);
+  }
+}
