@@ -1,6 +1,12 @@
 // demfem: verification harness for bonded-DEM models of elastic solids.
 // Subcommands run the stages of one data flow (docs/cli.md); exit statuses in common/errors.h.
+#include <fcntl.h>
+#include <signal.h>
+#include <stdio.h>
 #include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 
 #include <CLI/CLI.hpp>
 #include <cstdio>
@@ -25,38 +31,56 @@ bool terminal_progress(bool quiet) {
   return !quiet && ::isatty(STDERR_FILENO) && std::getenv("CI") == nullptr;
 }
 
-// All files of a run are first written into a staging folder inside the output directory and
-// moved into place only when every stage has succeeded (summary.json last), so a failed or
-// killed run leaves the previous complete result or nothing.
+// All files of a run are first written into a staging folder beside the output directory
+// (".NAME.staging-PID") and the folder takes the output's place only when every stage has
+// succeeded: an atomic exchange of the two directories (renameat2 RENAME_EXCHANGE) when a
+// previous result exists, a rename otherwise. A failed or killed run therefore leaves the
+// previous complete result or nothing, never a mix of old and new files. Staging folders of
+// runs that died (their process is gone) are removed by the next run on the same output.
 class StagedOutput {
  public:
-  StagedOutput(const std::string& out_dir, int rank) : final_(out_dir), rank_(rank) {
-    staging_ = (fs::path(out_dir) / (".staging-" + std::to_string(::getpid()))).string();
-    if (rank_ == 0) fs::create_directories(staging_);
+  StagedOutput(const std::string& out_dir, const MpiSession& mpi) : rank_(mpi.rank()) {
+    fs::path final_path = fs::path(out_dir).lexically_normal();
+    if (final_path.filename().empty()) final_path = final_path.parent_path();
+    final_ = final_path.string();
+    const fs::path parent = final_path.has_parent_path() ? final_path.parent_path() : ".";
+    const std::string prefix = "." + final_path.filename().string() + ".staging-";
+    const long pid = mpi.broadcast(long(::getpid()));
+    staging_ = (parent / (prefix + std::to_string(pid))).string();
+    if (rank_ != 0) return;
+    fs::create_directories(parent);
+    remove_stale(parent, prefix);
+    fs::create_directories(staging_);
   }
   ~StagedOutput() {
     std::error_code ec;
     if (rank_ == 0) fs::remove_all(staging_, ec);
-    if (rank_ == 0 && created_final_ && !committed_ && fs::is_empty(final_, ec))
-      fs::remove(final_, ec);
   }
-  void note_created(bool created) { created_final_ = created; }
   const std::string& dir() const { return staging_; }
   void commit() {
     if (rank_ != 0) return;
-    std::vector<fs::path> files;
-    for (const auto& e : fs::directory_iterator(staging_)) files.push_back(e.path());
-    std::sort(files.begin(), files.end(), [](const fs::path& a, const fs::path& b) {
-      return (a.filename() == "summary.json") < (b.filename() == "summary.json");
-    });
-    for (const auto& f : files) fs::rename(f, fs::path(final_) / f.filename());
-    committed_ = true;
+    if (fs::exists(final_)) {
+      if (::renameat2(AT_FDCWD, staging_.c_str(), AT_FDCWD, final_.c_str(), RENAME_EXCHANGE) != 0)
+        throw std::runtime_error("cannot move the result into " + final_ + ": " +
+                                 std::strerror(errno));
+      // staging_ now holds the previous result; the destructor removes it.
+    } else {
+      fs::rename(staging_, final_);
+    }
   }
 
  private:
+  static void remove_stale(const fs::path& parent, const std::string& prefix) {
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(parent, ec)) {
+      const std::string name = e.path().filename().string();
+      if (name.rfind(prefix, 0) != 0) continue;
+      const long pid = std::atol(name.c_str() + prefix.size());
+      if (pid > 0 && ::kill(pid_t(pid), 0) != 0 && errno == ESRCH) fs::remove_all(e.path(), ec);
+    }
+  }
   std::string final_, staging_;
   int rank_;
-  bool created_final_ = false, committed_ = false;
 };
 
 struct Stages {
@@ -81,11 +105,9 @@ int run_scene(const std::string& scene_path, const std::string& out_dir, Stages 
   if (stages.dem) bonds = bonded_packing(ctx.scene, packing);
 
   // Inputs are good: only now does anything get written.
-  const bool existed = fs::exists(out_dir);
-  if (existed && !fs::is_directory(out_dir))
+  if (fs::exists(out_dir) && !fs::is_directory(out_dir))
     throw InputError("--out", out_dir + " exists and is not a directory");
-  StagedOutput staged(out_dir, mpi.rank());
-  staged.note_created(!existed);
+  StagedOutput staged(out_dir, mpi);
   ctx.out_dir = staged.dir();
 
   json summary;

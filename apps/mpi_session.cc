@@ -29,4 +29,9 @@ MpiSession::MpiSession(int& argc, char**& argv) : impl_(std::make_unique<Impl>(a
 
 MpiSession::~MpiSession() = default;
 
+long MpiSession::broadcast(long value) const {
+  MPI_Bcast(&value, 1, MPI_LONG, 0, MPI_COMM_WORLD);
+  return value;
+}
+
 }  // namespace demfem

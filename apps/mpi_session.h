@@ -12,6 +12,8 @@ class MpiSession {
   ~MpiSession();
   int rank() const { return rank_; }
   int size() const { return size_; }
+  // Rank 0's value on every rank.
+  long broadcast(long value) const;
 
  private:
   struct Impl;

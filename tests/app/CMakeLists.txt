@@ -21,3 +21,7 @@ if(TARGET demfem_power)
                    ${CMAKE_CURRENT_BINARY_DIR}/random_exact)
   set_tests_properties(app.random_exact_cells PROPERTIES TIMEOUT 120)
 endif()
+add_test(NAME app.kill_leaves_no_partial_output
+         COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_kill.py ${DEMFEM_EXE}
+                 ${CMAKE_CURRENT_SOURCE_DIR}/kill_staggered.json)
+set_tests_properties(app.kill_leaves_no_partial_output PROPERTIES TIMEOUT 300)
