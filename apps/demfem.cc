@@ -12,6 +12,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <functional>
 #include <iostream>
 
 #include "apps/mpi_session.h"
@@ -26,6 +28,21 @@ using namespace demfem;
 using nlohmann::json;
 
 namespace {
+
+// SIGINT / SIGTERM: the explicit DEM saves a checkpoint at the next step and the run ends with
+// exit status 5; other stages finish and the run then stops before moving its output into place.
+volatile int stop_requested = 0;
+extern "C" void request_stop(int) {
+  stop_requested = 1;
+}
+
+void install_stop_handlers() {
+  struct sigaction sa {};
+  sa.sa_handler = request_stop;
+  sigemptyset(&sa.sa_mask);
+  ::sigaction(SIGINT, &sa, nullptr);
+  ::sigaction(SIGTERM, &sa, nullptr);
+}
 
 bool terminal_progress(bool quiet) {
   return !quiet && ::isatty(STDERR_FILENO) && std::getenv("CI") == nullptr;
@@ -88,9 +105,31 @@ struct Stages {
   bool fem_if_scene_enables = false;  // `run`: the FEM stage follows fem.enabled
 };
 
+struct CheckpointOptions {
+  long every = 0;
+  bool resume = false;
+};
+
+std::string file_fingerprint(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  char hex[32];
+  std::snprintf(hex, sizeof hex, "%016zx", std::hash<std::string>{}(text));
+  return hex;
+}
+
 int run_scene(const std::string& scene_path, const std::string& out_dir, Stages stages, bool quiet,
-              const MpiSession& mpi) {
+              const MpiSession& mpi, CheckpointOptions checkpoints = {}) {
   RunContext ctx;
+  {
+    fs::path p = fs::path(out_dir).lexically_normal();
+    if (p.filename().empty()) p = p.parent_path();
+    ctx.checkpoint_path = p.string() + ".checkpoint.h5";
+  }
+  ctx.checkpoint_every = checkpoints.every;
+  ctx.resume = checkpoints.resume;
+  ctx.stop = &stop_requested;
+  ctx.scene_fingerprint = file_fingerprint(scene_path);
   ctx.scene = read_scene(scene_path);
   ctx.mpi_rank = mpi.rank();
   ctx.mpi_size = mpi.size();
@@ -116,8 +155,13 @@ int run_scene(const std::string& scene_path, const std::string& out_dir, Stages 
   if (stages.areas) summary["areas"] = run_areas_stage(ctx, packing);
   if (stages.dem) summary["dem"] = run_dem_stage(ctx, packing, std::move(bonds));
   if (stages.fem) summary["fem"] = run_fem_stage(ctx, packing);
+  if (stop_requested) throw InterruptedError("interrupted; nothing was moved into " + out_dir);
   write_summary(ctx, summary);
   staged.commit();
+  if (mpi.rank() == 0) {
+    std::error_code ec;
+    fs::remove(ctx.checkpoint_path, ec);  // the result supersedes it
+  }
   if (mpi.rank() == 0) {
     if (summary.contains("dem")) {
       const json& d = summary["dem"];
@@ -158,6 +202,7 @@ int run_scene(const std::string& scene_path, const std::string& out_dir, Stages 
 
 int main(int argc, char** argv) {
   MpiSession mpi(argc, argv);
+  install_stop_handlers();
   CLI::App app{
       "demfem: does this sphere packing, with this contact law, behave like the elastic "
       "continuum it stands for?"};
@@ -170,11 +215,21 @@ int main(int argc, char** argv) {
   run->add_option("scene", scene, "scene file (JSON)")->required();
   run->add_option("--out", out, "output directory")->capture_default_str();
   run->add_flag("--quiet", quiet, "no progress lines");
+  CheckpointOptions checkpoints;
+  run->add_option("--checkpoint-every", checkpoints.every,
+                  "explicit DEM: write OUT.checkpoint.h5 every N steps (and on SIGINT/SIGTERM)")
+      ->check(CLI::NonNegativeNumber);
+  run->add_flag("--resume", checkpoints.resume, "continue from OUT.checkpoint.h5");
 
   auto* dem_cmd = app.add_subcommand("dem", "run the DEM stage alone");
   dem_cmd->add_option("scene", scene, "scene file (JSON)")->required();
   dem_cmd->add_option("--out", out, "output directory")->capture_default_str();
   dem_cmd->add_flag("--quiet", quiet, "no progress lines");
+  dem_cmd
+      ->add_option("--checkpoint-every", checkpoints.every,
+                   "write OUT.checkpoint.h5 every N steps (and on SIGINT/SIGTERM)")
+      ->check(CLI::NonNegativeNumber);
+  dem_cmd->add_flag("--resume", checkpoints.resume, "continue from OUT.checkpoint.h5");
 
   auto* fem_cmd = app.add_subcommand("fem", "run the FEM continuum reference alone");
   fem_cmd->add_option("scene", scene, "scene file (JSON)")->required();
@@ -202,9 +257,10 @@ int main(int argc, char** argv) {
     if (*run) {
       Stages st;
       st.fem_if_scene_enables = true;
-      return run_scene(scene, out, st, quiet, mpi);
+      return run_scene(scene, out, st, quiet, mpi, checkpoints);
     }
-    if (*dem_cmd) return run_scene(scene, out, Stages{false, false, true, false}, quiet, mpi);
+    if (*dem_cmd)
+      return run_scene(scene, out, Stages{false, false, true, false}, quiet, mpi, checkpoints);
     if (*fem_cmd) return run_scene(scene, out, Stages{false, false, false, true}, true, mpi);
     if (*areas) return run_scene(scene, out, Stages{true, true, false, false}, true, mpi);
     if (*pack) {
@@ -231,6 +287,9 @@ int main(int argc, char** argv) {
   } catch (const h5::Error& e) {
     std::fprintf(stderr, "demfem: error: %s\n", e.what());
     return exit_bad_file;
+  } catch (const InterruptedError& e) {
+    std::fprintf(stderr, "demfem: %s\n", e.what());
+    return exit_interrupted;
   } catch (const SolverError& e) {
     std::fprintf(stderr, "demfem: error: %s\n", e.what());
     return exit_solver_failure;

@@ -14,6 +14,7 @@
 
 #include "common/atomic_file.h"
 #include "common/errors.h"
+#include "common/h5file.h"
 #include "dem/area_models.h"
 #include "dem/bonds.h"
 #include "dem/explicit_solver.h"
@@ -262,6 +263,83 @@ json run_areas_stage(const RunContext& ctx, const dem::Packing& packing) {
 #endif
 }
 
+namespace {
+
+
+std::vector<double> flatten(const std::vector<Vec3>& v) {
+  std::vector<double> out;
+  out.reserve(3 * v.size());
+  for (const Vec3& x : v) out.insert(out.end(), {x.x, x.y, x.z});
+  return out;
+}
+std::vector<double> flatten(const std::vector<SymTensor>& v) {
+  std::vector<double> out;
+  out.reserve(6 * v.size());
+  for (const SymTensor& t : v) out.insert(out.end(), {t.xx, t.yy, t.zz, t.yz, t.xz, t.xy});
+  return out;
+}
+std::vector<Vec3> vectors(const std::vector<double>& d) {
+  std::vector<Vec3> out(d.size() / 3);
+  for (std::size_t i = 0; i < out.size(); ++i) out[i] = {d[3 * i], d[3 * i + 1], d[3 * i + 2]};
+  return out;
+}
+std::vector<SymTensor> tensors(const std::vector<double>& d) {
+  std::vector<SymTensor> out(d.size() / 6);
+  for (std::size_t i = 0; i < out.size(); ++i)
+    out[i] = {d[6 * i], d[6 * i + 1], d[6 * i + 2], d[6 * i + 3], d[6 * i + 4], d[6 * i + 5]};
+  return out;
+}
+
+// Written to a temporary name and renamed: a kill during the write leaves the previous
+// checkpoint.
+void save_checkpoint(const RunContext& ctx, const dem::DemState& s, long step) {
+  const std::string tmp = ctx.checkpoint_path + ".tmp";
+  {
+    h5::File f(tmp, h5::File::Mode::create_truncate);
+    auto vec = [&](const char* name, const std::vector<Vec3>& v) {
+      f.write(std::string("/") + name, flatten(v), {v.size(), 3});
+    };
+    vec("u", s.u);
+    vec("v", s.v);
+    if (!s.omega.empty()) vec("omega", s.omega);
+    f.write("/stress", flatten(s.stress), {s.stress.size(), 6});
+    vec("shear_displacement", s.shear_displacement);
+    vec("previous_spring", s.previous_spring);
+    f.write_attribute("/", "step", std::vector<double>{double(step)});
+    f.write_attribute("/", "scene_fingerprint", ctx.scene_fingerprint);
+  }
+  std::filesystem::rename(tmp, ctx.checkpoint_path);
+}
+
+dem::DemState load_checkpoint(const RunContext& ctx, const dem::UcsModel& model, long& step) {
+  const std::string& path = ctx.checkpoint_path;
+  if (!std::filesystem::exists(path))
+    throw FileError(path + ": no checkpoint to resume from (run without --resume)");
+  h5::File f(path, h5::File::Mode::read);
+  if (f.read_attribute_string("/", "scene_fingerprint") != ctx.scene_fingerprint)
+    throw FileError(path + ": the checkpoint belongs to another scene file");
+  dem::DemState s = dem::initial_state(model);
+  auto vec = [&](const char* name, std::vector<Vec3>& v) {
+    std::vector<Vec3> r = vectors(f.read_doubles(std::string("/") + name));
+    if (r.size() != v.size())
+      throw FileError(path + ": /" + name + " has " + std::to_string(r.size()) +
+                      " entries, the model " + std::to_string(v.size()));
+    v = std::move(r);
+  };
+  vec("u", s.u);
+  vec("v", s.v);
+  if (!s.omega.empty()) vec("omega", s.omega);
+  vec("shear_displacement", s.shear_displacement);
+  vec("previous_spring", s.previous_spring);
+  std::vector<SymTensor> stress = tensors(f.read_doubles("/stress"));
+  if (stress.size() != s.stress.size()) throw FileError(path + ": /stress has the wrong size");
+  s.stress = std::move(stress);
+  step = long(f.read_attribute_doubles("/", "step").at(0));
+  return s;
+}
+
+}  // namespace
+
 json run_dem_stage(const RunContext& ctx, const dem::Packing& packing, dem::BondList bonds) {
   const Scene& s = ctx.scene;
   const auto start = std::chrono::steady_clock::now();
@@ -379,7 +457,23 @@ json run_dem_stage(const RunContext& ctx, const dem::Packing& packing, dem::Bond
           std::chrono::duration<double>(std::chrono::steady_clock::now() - solve_start).count();
       bar(step, ratio, left, elapsed / std::max(1L, step));
     };
-    dem::ExplicitResult r = dem::run_ucs_explicit(model, eo, progress);
+    dem::CheckpointHooks hooks;
+    dem::DemState resumed;
+    if (!ctx.checkpoint_path.empty() && ctx.mpi_rank == 0) {
+      hooks.interval = ctx.checkpoint_every;
+      hooks.stop = ctx.stop;
+      hooks.save = [&](const dem::DemState& st, long step) { save_checkpoint(ctx, st, step); };
+      if (ctx.resume) {
+        resumed = load_checkpoint(ctx, model, hooks.resume_step);
+        hooks.resume_state = &resumed;
+      }
+    }
+    dem::ExplicitResult r = dem::run_ucs_explicit(model, eo, progress, hooks);
+    if (r.interrupted)
+      throw InterruptedError("interrupted at step " + std::to_string(r.steps) +
+                             "; checkpoint written to " + ctx.checkpoint_path +
+                             " (continue with --resume)");
+    if (ctx.resume) j["resumed_from_step"] = hooks.resume_step;
     j["steps"] = r.steps;
     j["stable"] = r.stable;
     j["converged"] = r.converged;

@@ -16,6 +16,14 @@ struct RunContext {
   std::string out_dir;
   int mpi_rank = 0, mpi_size = 1;
   bool progress = false;  // terminal progress lines
+  // Checkpoints of the explicit DEM (docs/cli.md): the file beside the output directory, the
+  // interval in steps (0: only when a signal stops the run), whether to continue from it, the
+  // flag a SIGINT/SIGTERM handler raises, and a fingerprint of the scene file it belongs to.
+  std::string checkpoint_path;
+  long checkpoint_every = 0;
+  bool resume = false;
+  const volatile int* stop = nullptr;
+  std::string scene_fingerprint;
 };
 
 // Checks everything that can be checked before any output exists: the scene (done by

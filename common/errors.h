@@ -12,6 +12,7 @@ enum ExitStatus : int {
   exit_bad_input = 2,       // bad scene file or command line: the message names the key
   exit_bad_file = 3,        // missing, unreadable or inconsistent input file (packing, areas)
   exit_solver_failure = 4,  // a solver did not converge (FEM residual, static DEM solve)
+  exit_interrupted = 5,     // SIGINT/SIGTERM: a checkpoint was written, continue with --resume
 };
 
 // A bad value in the scene or on the command line. `key` is the key path ("material.nu").
@@ -29,6 +30,11 @@ struct FileError : std::runtime_error {
 
 // A solver that did not reach its tolerance; the message gives the residual.
 struct SolverError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// The run was stopped by a signal; the message says where the checkpoint is.
+struct InterruptedError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 

@@ -166,10 +166,11 @@ double ramp(double t, double duration) {
 }  // namespace
 
 ExplicitResult run_ucs_explicit(const UcsModel& model, const ExplicitOptions& options,
-                                const ProgressCallback& progress) {
+                                const ProgressCallback& progress,
+                                const CheckpointHooks& checkpoints) {
   const auto start = std::chrono::steady_clock::now();
   ExplicitResult r;
-  r.state = initial_state(model);
+  r.state = checkpoints.resume_state ? *checkpoints.resume_state : initial_state(model);
   DemState& s = r.state;
   const std::size_t ns = model.spheres();
   const bool rotations = model.options.law.rotations;
@@ -195,8 +196,18 @@ ExplicitResult run_ucs_explicit(const UcsModel& model, const ExplicitOptions& op
   }
   double previous_ratio = -1;
   long previous_check = 0;
-  long step = 0;
+  long step = checkpoints.resume_state ? checkpoints.resume_step : 0;
+  const long first_step = step;
   for (; step < options.max_steps; ++step) {
+    if (checkpoints.save) {
+      if (checkpoints.stop && *checkpoints.stop) {
+        checkpoints.save(s, step);
+        r.interrupted = true;
+        break;
+      }
+      if (checkpoints.interval > 0 && step > first_step && step % checkpoints.interval == 0)
+        checkpoints.save(s, step);
+    }
     evaluate_bond_forces(model, s, dt);
     const double t = step * dt;
     const double platen_velocity =
@@ -273,10 +284,10 @@ ExplicitResult run_ucs_explicit(const UcsModel& model, const ExplicitOptions& op
   r.steps = step;
   r.ramp_finished = step * dt >= r.ramp_time;
   // Final force evaluation without moving (dt = 0): forces and stresses of the final state.
-  if (r.stable) evaluate_bond_forces(model, s, 0.0);
+  if (r.stable && !r.interrupted) evaluate_bond_forces(model, s, 0.0);
   r.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   r.bond_steps_per_second =
-      r.wall_seconds > 0 ? double(r.steps) * model.bonds.size() / r.wall_seconds : 0;
+      r.wall_seconds > 0 ? double(r.steps - first_step) * model.bonds.size() / r.wall_seconds : 0;
   return r;
 }
 

@@ -39,12 +39,24 @@ struct DemState {
   std::vector<std::array<double, 9>> gradient;  // scratch: displacement gradients (strain source)
 };
 
+// Checkpoints: the state at the start of a step is all the run needs to continue, bit for bit
+// (the load ramp is a function of the step number). `save` is called every `interval` steps
+// (0: never) and when `*stop` becomes non-zero (a signal); the run then ends as interrupted.
+struct CheckpointHooks {
+  long interval = 0;
+  std::function<void(const DemState&, long step)> save;
+  const volatile int* stop = nullptr;
+  const DemState* resume_state = nullptr;  // continue from this state ...
+  long resume_step = 0;                    // ... at this step
+};
+
 struct ExplicitResult {
   DemState state;
   long steps = 0;
   bool stable = true;
   bool converged = false;      // reached the unbalanced force tolerance
   bool ramp_finished = false;  // the platens reached the imposed strain
+  bool interrupted = false;    // stopped by a signal after saving a checkpoint
   long unstable_step = -1;
   std::string instability;  // why the run was declared unstable
   double unbalanced_ratio = 0;
@@ -72,6 +84,7 @@ double critical_time_step(const UcsModel& model);
 double fundamental_omega(const UcsModel& model);
 
 ExplicitResult run_ucs_explicit(const UcsModel& model, const ExplicitOptions& options,
-                                const ProgressCallback& progress = {});
+                                const ProgressCallback& progress = {},
+                                const CheckpointHooks& checkpoints = {});
 
 }  // namespace demfem::dem

@@ -25,3 +25,7 @@ add_test(NAME app.kill_leaves_no_partial_output
          COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_kill.py ${DEMFEM_EXE}
                  ${CMAKE_CURRENT_SOURCE_DIR}/kill_staggered.json)
 set_tests_properties(app.kill_leaves_no_partial_output PROPERTIES TIMEOUT 300)
+add_test(NAME app.interrupt_and_resume_bitwise
+         COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_resume.py ${DEMFEM_EXE}
+                 ${CMAKE_CURRENT_SOURCE_DIR}/kill_staggered.json)
+set_tests_properties(app.interrupt_and_resume_bitwise PROPERTIES TIMEOUT 300)
