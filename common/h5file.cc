@@ -209,15 +209,36 @@ std::string File::read_attribute_string(const std::string& object, const std::st
   if (!has_attribute(object, name)) fail(path_, "missing attribute " + object + ":" + name);
   hid_t attr = H5Aopen_by_name(id_, object.c_str(), name.c_str(), H5P_DEFAULT, H5P_DEFAULT);
   hid_t type = H5Aget_type(attr);
-  const std::size_t size = H5Tget_size(type);
-  std::string value(size, '\0');
-  hid_t mem = H5Tcopy(H5T_C_S1);
-  H5Tset_size(mem, size);
-  herr_t status = H5Aread(attr, mem, value.data());
-  H5Tclose(mem);
+  std::string value;
+  herr_t status = -1;
+  if (H5Tget_class(type) != H5T_STRING) {
+    status = -1;
+  } else if (H5Tis_variable_str(type) > 0) {
+    // Variable-length strings: what h5py writes for a Python str.
+    hid_t mem = H5Tcopy(H5T_C_S1);
+    H5Tset_size(mem, H5T_VARIABLE);
+    H5Tset_cset(mem, H5Tget_cset(type));  // h5py writes UTF-8
+    char* text = nullptr;
+    status = H5Aread(attr, mem, &text);
+    if (status >= 0 && text) {
+      value = text;
+      hid_t space = H5Aget_space(attr);
+      H5Dvlen_reclaim(mem, space, H5P_DEFAULT, &text);
+      H5Sclose(space);
+    }
+    H5Tclose(mem);
+  } else {
+    const std::size_t size = H5Tget_size(type);
+    value.assign(size, '\0');
+    hid_t mem = H5Tcopy(H5T_C_S1);
+    H5Tset_size(mem, size);
+    H5Tset_cset(mem, H5Tget_cset(type));
+    status = H5Aread(attr, mem, value.data());
+    H5Tclose(mem);
+  }
   H5Tclose(type);
   H5Aclose(attr);
-  if (status < 0) fail(path_, "cannot read attribute " + object + ":" + name);
+  if (status < 0) fail(path_, "cannot read attribute " + object + ":" + name + " as a string");
   while (!value.empty() && value.back() == '\0') value.pop_back();
   return value;
 }
