@@ -1,5 +1,7 @@
 #include "apps/mpi_session.h"
 
+// The C API only: without deal.II nothing links the OpenMPI C++ bindings.
+#define OMPI_SKIP_MPICXX 1
 #include <mpi.h>
 
 #ifdef DEMFEM_HAVE_FEM

@@ -99,6 +99,13 @@ long JsonReader::integer(const std::string& key, long fallback) {
   if (!v.is_number_integer() &&
       !(v.is_number_float() && std::floor(v.get<double>()) == v.get<double>()))
     throw InputError(key_path(key), "expected an integer, got " + v.dump());
+  // Beyond ±2^63 a cast to long is undefined: refuse instead (found by fuzz_scene).
+  constexpr double limit = 9223372036854775807.0;
+  const bool in_range = v.is_number_unsigned()
+                            ? v.get<unsigned long long>() <= 9223372036854775807ULL
+                        : v.is_number_integer() ? true
+                                                : std::abs(v.get<double>()) < limit;
+  if (!in_range) throw InputError(key_path(key), "integer out of range, got " + v.dump());
   return v.is_number_integer() ? v.get<long>() : long(v.get<double>());
 }
 

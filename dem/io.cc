@@ -72,7 +72,14 @@ Packing read_packing(const std::string& path) {
       throw FileError(path + ": /spheres/radius has " + std::to_string(p.radius.size()) +
                       " values for " + std::to_string(shape[0]) + " positions");
     p.kind = f.has_attribute("/", "kind") ? f.read_attribute_string("/", "kind") : "file";
-    if (f.has_attribute("/", "seed")) p.seed = u64(f.read_attribute_doubles("/", "seed").at(0));
+    if (f.has_attribute("/", "seed")) {
+      const auto seed = f.read_attribute_doubles("/", "seed");
+      // A seed is a non-negative integer below 2^64; anything else would be undefined to cast.
+      if (seed.size() != 1 || !(seed[0] >= 0) || !(seed[0] < 18446744073709551616.0) ||
+          seed[0] != std::floor(seed[0]))
+        throw FileError(path + ": attribute seed must be one non-negative integer");
+      p.seed = u64(seed[0]);
+    }
     p.position.resize(shape[0]);
     for (std::size_t s = 0; s < shape[0]; ++s)
       p.position[s] = {xyz[3 * s], xyz[3 * s + 1], xyz[3 * s + 2]};

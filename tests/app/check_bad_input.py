@@ -12,7 +12,10 @@ for name in sorted(os.listdir(corpus)):
     with tempfile.TemporaryDirectory() as tmp:
         out = os.path.join(tmp, "run")
         p = subprocess.run([exe, "run", scene, "--out", out, "--quiet"], capture_output=True, text=True)
-        lines = [l for l in p.stderr.splitlines() if l.strip()]
+        # Under scripts/sanitize, ASan notes a refused huge allocation (HDF5 on a corrupt header)
+        # with a warning line of its own; that is the sanitizer's, not the tool's, output.
+        lines = [l for l in p.stderr.splitlines()
+                 if l.strip() and "AddressSanitizer failed to allocate" not in l]
         problems = []
         if p.returncode not in (2, 3):
             problems.append(f"exit {p.returncode}")

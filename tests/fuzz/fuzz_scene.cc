@@ -1,0 +1,22 @@
+// libFuzzer target: the scene parser. Any input must either parse or be refused with an
+// InputError / FileError (the one-line errors of docs/cli.md); anything else (another exception
+// type, a crash, undefined behaviour under the sanitizers) is a finding.
+#include <nlohmann/json.hpp>
+
+#include <cstdint>
+#include <cstdlib>
+#include <string>
+
+#include "common/errors.h"
+#include "common/scene.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  const nlohmann::json j = nlohmann::json::parse(data, data + size, nullptr, false);
+  if (j.is_discarded()) return 0;  // not JSON: read_scene reports it; nothing else to test
+  try {
+    demfem::parse_scene(j, "fuzz/scene.json");
+  } catch (const demfem::InputError&) {
+  } catch (const demfem::FileError&) {
+  }
+  return 0;
+}
