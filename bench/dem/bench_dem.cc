@@ -3,6 +3,8 @@
 //   build/bench/dem/bench_dem --benchmark_counters_tabular=true
 #include <benchmark/benchmark.h>
 
+#include <vector>
+
 #include "dem/area_models.h"
 #include "dem/explicit_solver.h"
 
@@ -59,6 +61,22 @@ void BM_ExplicitSteps(benchmark::State& state) {
   state.SetLabel(state.range(0) ? "improved" : "standard");
 }
 BENCHMARK(BM_ExplicitSteps)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+// STREAM triad a = b + s c over 3 x 128 MB, on the same OpenMP threads as the DEM: the memory
+// bandwidth a bond-step's traffic is measured against (counted as 24 bytes per element moved
+// by the program, 32 with the write-allocate of a).
+void BM_StreamTriad(benchmark::State& state) {
+  const long n = 16L << 20;
+  std::vector<double> a(n, 0.0), b(n, 1.0), c(n, 2.0);
+  for (auto _ : state) {
+#pragma omp parallel for schedule(static)
+    for (long i = 0; i < n; ++i) a[i] = b[i] + 3.0 * c[i];
+    benchmark::DoNotOptimize(a.data());
+  }
+  state.counters["bytes_per_s"] =
+      benchmark::Counter(24.0 * double(n), benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK(BM_StreamTriad)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
