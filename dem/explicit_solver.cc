@@ -114,6 +114,25 @@ void evaluate_bond_forces(const UcsModel& model, DemState& state, double dt) {
   }
 }
 
+double unbalanced_force_ratio(const UcsModel& model, const DemState& s) {
+  const bool bonded = model.options.platens == Platens::bonded;
+  double unbalanced = 0, bond_force = 0;
+  for (std::size_t i = 0; i < model.spheres(); ++i) {
+    Vec3 f = s.force[i];
+    if (model.platen[i] != 0) {  // the platens' prescribed directions carry reactions
+      f.z = 0;
+      if (bonded) f.x = f.y = 0;
+    }
+    unbalanced += norm(f);
+  }
+  for (std::size_t b = 0; b < model.bonds.size(); ++b)
+    bond_force += std::sqrt(s.normal_force[b] * s.normal_force[b] +
+                            dot(s.tangential_force[b], s.tangential_force[b]));
+  if (!(bond_force > 0)) return 1.0;
+  return (unbalanced / double(std::max<std::size_t>(1, model.spheres()))) /
+         (bond_force / double(std::max<std::size_t>(1, model.bonds.size())));
+}
+
 double critical_time_step(const UcsModel& model) {
   const std::size_t ns = model.spheres();
   std::vector<double> translational(ns, 0.0), rotational(ns, 0.0);
@@ -244,25 +263,7 @@ ExplicitResult run_ucs_explicit(const UcsModel& model, const ExplicitOptions& op
                                     std::to_string(options.blowup_factor) + " x the imposed one";
       break;
     }
-    // Unbalanced force ratio: mean free resultant over mean bond force.
-    double unbalanced = 0, bond_force = 0;
-    long free_count = 0;
-    for (std::size_t i = 0; i < ns; ++i) {
-      Vec3 f = s.force[i];
-      if (model.platen[i] != 0) {
-        f.z = 0;
-        if (bonded) f.x = f.y = 0;
-      }
-      unbalanced += norm(f);
-      ++free_count;
-    }
-    for (std::size_t b = 0; b < model.bonds.size(); ++b)
-      bond_force += std::sqrt(s.normal_force[b] * s.normal_force[b] +
-                              dot(s.tangential_force[b], s.tangential_force[b]));
-    r.unbalanced_ratio = bond_force > 0
-                             ? (unbalanced / free_count) /
-                                   (bond_force / std::max<std::size_t>(1, model.bonds.size()))
-                             : 1.0;
+    r.unbalanced_ratio = unbalanced_force_ratio(model, s);
     const bool ramp_done = (step + 1) * dt >= r.ramp_time;
     long steps_left = -1;
     if (ramp_done && previous_ratio > r.unbalanced_ratio && r.unbalanced_ratio > 0) {

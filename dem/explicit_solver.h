@@ -77,6 +77,10 @@ DemState initial_state(const UcsModel& model);
 // tangential displacement increment from the velocities.
 void evaluate_bond_forces(const UcsModel& model, DemState& state, double dt);
 
+// Mean net force over the free degrees of freedom / mean bond force: the stopping criterion.
+// Serial, in a fixed order, so that the stopping step does not depend on the thread count.
+double unbalanced_force_ratio(const UcsModel& model, const DemState& state);
+
 // Gershgorin bound on the highest frequency of the bond network: dt_crit = 2 / ω_max.
 double critical_time_step(const UcsModel& model);
 

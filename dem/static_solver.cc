@@ -415,23 +415,7 @@ StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options)
   }
   for (std::size_t i = 0; i < s.stress.size(); ++i) s.stress[i] = sphere_stress(model, i, sum[i]);
 
-  const bool bonded = model.options.platens == Platens::bonded;
-  double unbalanced = 0, bond_force = 0;
-  for (std::size_t i = 0; i < model.spheres(); ++i) {
-    Vec3 f = s.force[i];
-    if (model.platen[i] != 0) {
-      f.z = 0;
-      if (bonded) f.x = f.y = 0;
-    }
-    unbalanced += norm(f);
-  }
-  for (std::size_t b2 = 0; b2 < model.bonds.size(); ++b2)
-    bond_force += std::sqrt(s.normal_force[b2] * s.normal_force[b2] +
-                            dot(s.tangential_force[b2], s.tangential_force[b2]));
-  r.unbalanced_ratio = bond_force > 0
-                           ? (unbalanced / double(model.spheres())) /
-                                 (bond_force / double(std::max<std::size_t>(1, model.bonds.size())))
-                           : 1.0;
+  r.unbalanced_ratio = unbalanced_force_ratio(model, s);
   r.wall_seconds = seconds_since(start);
   return r;
 }
