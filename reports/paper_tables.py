@@ -85,11 +85,10 @@ def main():
                     x = run(args.demfem, exact_scene, exact_out)
                 xd = x.get("dem", {})
                 # Exact cells solved statically (a fourth column): bonds = power-diagram faces,
-                # exact areas, the law's fixed point by GMRES. Not on the cartesian cube, whose
-                # cells are its lattice's (the exact-area column) and whose 390k unknowns a direct
-                # factorisation does not fit.
+                # exact areas, the law's fixed point by GMRES (the cartesian cube's 390k unknowns
+                # take about 2 minutes and 4.4 GB to factor).
                 cd = {}
-                if packing != "cartesian":
+                if True:
                     cells_out = os.path.join(args.runs + "-cells", name)
                     if args.reuse and os.path.exists(os.path.join(cells_out, "summary.json")):
                         c = json.load(open(os.path.join(cells_out, "summary.json")))
@@ -148,8 +147,7 @@ def write(rows, out):
              "last two columns rerun the same scene on the exact power-diagram areas "
              "(`dem.area_model = exact`, CGAL). The last three rerun it on exact cells with the static "
              "solver: bonds = the power-diagram faces (`packing.bonds = power_faces`), exact areas, "
-             "`dem.solver = static` (ν by the paper's measure, then by the side faces); not run on "
-             "the cartesian cube, whose cells are the lattice's (see the exact-area column). "
+             "`dem.solver = static` (ν by the paper's measure, then by the side faces). "
              "reports/random-study.md varies the random specimen further.", ""]
     for nu in (0.2, 0.35):
         lines += [f"## ν = {nu} (Table {2 if nu == 0.2 else 3})", "",
