@@ -44,6 +44,14 @@ void install_stop_handlers() {
   ::sigaction(SIGTERM, &sa, nullptr);
 }
 
+// The output directory as one path with no trailing separator ("out/" -> "out"): the staging
+// folder and the checkpoint file are named after it.
+fs::path output_path(const std::string& out_dir) {
+  fs::path p = fs::path(out_dir).lexically_normal();
+  if (p.filename().empty()) p = p.parent_path();
+  return p;
+}
+
 bool terminal_progress(bool quiet) {
   return !quiet && ::isatty(STDERR_FILENO) && std::getenv("CI") == nullptr;
 }
@@ -57,8 +65,7 @@ bool terminal_progress(bool quiet) {
 class StagedOutput {
  public:
   StagedOutput(const std::string& out_dir, const MpiSession& mpi) : rank_(mpi.rank()) {
-    fs::path final_path = fs::path(out_dir).lexically_normal();
-    if (final_path.filename().empty()) final_path = final_path.parent_path();
+    const fs::path final_path = output_path(out_dir);
     final_ = final_path.string();
     const fs::path parent = final_path.has_parent_path() ? final_path.parent_path() : ".";
     const std::string prefix = "." + final_path.filename().string() + ".staging-";
@@ -121,11 +128,7 @@ std::string file_fingerprint(const std::string& path) {
 int run_scene(const std::string& scene_path, const std::string& out_dir, Stages stages, bool quiet,
               const MpiSession& mpi, CheckpointOptions checkpoints = {}) {
   RunContext ctx;
-  {
-    fs::path p = fs::path(out_dir).lexically_normal();
-    if (p.filename().empty()) p = p.parent_path();
-    ctx.checkpoint_path = p.string() + ".checkpoint.h5";
-  }
+  ctx.checkpoint_path = output_path(out_dir).string() + ".checkpoint.h5";
   ctx.checkpoint_every = checkpoints.every;
   ctx.resume = checkpoints.resume;
   ctx.stop = &stop_requested;
@@ -161,8 +164,6 @@ int run_scene(const std::string& scene_path, const std::string& out_dir, Stages 
   if (mpi.rank() == 0) {
     std::error_code ec;
     fs::remove(ctx.checkpoint_path, ec);  // the result supersedes it
-  }
-  if (mpi.rank() == 0) {
     if (summary.contains("dem")) {
       const json& d = summary["dem"];
       if (d.contains("note"))

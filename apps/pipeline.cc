@@ -265,7 +265,6 @@ json run_areas_stage(const RunContext& ctx, const dem::Packing& packing) {
 
 namespace {
 
-
 std::vector<double> flatten(const std::vector<Vec3>& v) {
   std::vector<double> out;
   out.reserve(3 * v.size());
@@ -432,6 +431,8 @@ json run_dem_stage(const RunContext& ctx, const dem::Packing& packing, dem::Bond
     j["static_residual"] = finite_or_null(r.residual);
     j["static_equations"] = r.equations;
     j["static_matrix_nonzeros"] = r.matrix_nonzeros;
+    j["static_factor_nonzeros"] = r.factor_nonzeros;
+    j["static_factor_flops"] = r.factor_flops;
     j["feedback_gain"] = r.feedback_gain >= 0 ? finite_or_null(r.feedback_gain) : json(nullptr);
     j["feedback_gain_converged"] = r.feedback_gain_converged;
     j["unbalanced_ratio"] = finite_or_null(r.unbalanced_ratio);
@@ -459,7 +460,7 @@ json run_dem_stage(const RunContext& ctx, const dem::Packing& packing, dem::Bond
     };
     dem::CheckpointHooks hooks;
     dem::DemState resumed;
-    if (!ctx.checkpoint_path.empty() && ctx.mpi_rank == 0) {
+    if (ctx.mpi_rank == 0) {
       hooks.interval = ctx.checkpoint_every;
       hooks.stop = ctx.stop;
       hooks.save = [&](const dem::DemState& st, long step) { save_checkpoint(ctx, st, step); };

@@ -41,7 +41,6 @@ void evaluate_bond_forces(const UcsModel& model, DemState& state, double dt) {
   const auto* bi = model.bonds.i.data();
   const auto* bj = model.bonds.j.data();
   state.bond_result.resize(std::size_t(nb));  // keeps its storage: no allocation per step
-  state.stress_sum.resize(std::size_t(ns));
 
   // Pass 1, over bonds: each bond's force from its two spheres' state; every write is the
   // bond's own, so the pass runs in parallel without races.
@@ -106,7 +105,6 @@ void evaluate_bond_forces(const UcsModel& model, DemState& state, double dt) {
     }
     state.force[s] = force;
     if (rotations) state.moment[s] = moment;
-    state.stress_sum[s] = sum;
     // The lagged stress that feeds the next evaluation (Eqs. 6, 18), optionally relaxed: a
     // fraction β of the new value (β = 1 is the paper's scheme). The static answer is the same.
     const SymTensor fresh = sphere_stress(model, std::size_t(s), sum);

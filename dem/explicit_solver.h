@@ -31,7 +31,6 @@ struct DemState {
   std::vector<Vec3> previous_spring;     // (k_t δ_t) of the previous step (Eq. 18)
   std::vector<double> normal_force;      // per bond, compression positive
   std::vector<Vec3> tangential_force;    // per bond, on sphere i
-  std::vector<SymTensor> stress_sum;     // scratch: Σ l ⊗ F of the evaluation in progress
   struct BondResult {
     Vec3 force, normal;  // force on sphere i, current unit normal
   };

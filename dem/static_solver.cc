@@ -9,8 +9,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <stdexcept>
 
 #include "dem/contact_law.h"
@@ -60,6 +58,7 @@ class LinearNetwork {
   }
 
   long free_count() const { return free_count_; }
+  Vec3 normal(std::size_t bond) const { return normal_[bond]; }
   long dof(std::size_t sphere, int component) const { return dof_[3 * sphere + component]; }
 
   // Full displacement field: the free values (in metres) plus the prescribed platen motion.
@@ -191,6 +190,7 @@ class FixedPointMap {
     const Vec3 L = model.packing.box.size;
     u_scale_ = std::max(strain, 1e-12) * std::max({L.x, L.y, L.z});
     s_scale_ = std::max(strain, 1e-12) * model.material.E;
+    prescribed_only_ = net.displacements(Vector::Zero(net.free_count()));
   }
 
   long size() const { return net_.free_count() + 6 * long(model_.spheres()); }
@@ -214,8 +214,7 @@ class FixedPointMap {
     const std::vector<Vec3> lag_u = displacements(x);
     const std::vector<SymTensor> lag_stress = stresses(x);
     // Forces with the free displacements at zero: the prescribed motion and the extra terms.
-    std::vector<Vec3> u0 = net_.displacements(Vector::Zero(net_.free_count()));
-    net_.forces(u0, lag_stress, lag_u, force_, sum_);
+    net_.forces(prescribed_only_, lag_stress, lag_u, force_, sum_);
     Vector rhs(net_.free_count());
     for (std::size_t i = 0; i < model_.spheres(); ++i)
       for (int c = 0; c < 3; ++c)
@@ -238,6 +237,7 @@ class FixedPointMap {
   const LinearNetwork& net_;
   const SpringFactor& springs_;
   double u_scale_ = 1, s_scale_ = 1;
+  std::vector<Vec3> prescribed_only_;  // the platen motion with every free DOF at zero
   mutable std::vector<Vec3> force_;
   mutable std::vector<SymTensor> sum_;
 };
@@ -335,11 +335,8 @@ StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options)
         "the spring network is singular: some spheres or clusters are held by no bond");
   r.factor_seconds = seconds_since(start);
 #ifdef DEMFEM_HAVE_CHOLMOD
-  if (std::getenv("DEMFEM_CHOLMOD_STATS"))
-    std::fprintf(stderr, "cholmod: n %ld lnz %.3g flops %.3g ordering %d selected %d\n",
-                 long(K.rows()), springs.cholmod().lnz, springs.cholmod().fl,
-                 springs.cholmod().method[springs.cholmod().selected].ordering,
-                 springs.cholmod().selected);
+  r.factor_nonzeros = springs.cholmod().lnz;
+  r.factor_flops = springs.cholmod().fl;
 #endif
 
   const FixedPointMap map(model, net, springs, options.strain);
@@ -362,7 +359,7 @@ StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options)
   // geometric mean of the last ten power iterations (robust to a complex pair).
   if (options.gain_iterations > 0 &&
       (model.options.law.poisson_term || model.options.law.shear_term)) {
-    Vector v = Vector::Ones(map.size());
+    Vector v(map.size());
     for (long k = 0; k < v.size(); ++k) v(k) = std::sin(1.0 + 0.618 * double(k));  // deterministic
     v.normalize();
     std::vector<double> growth;
@@ -408,7 +405,7 @@ StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options)
   std::vector<SymTensor> sum;
   net.forces(s.u, s.stress, s.u, s.force, sum, &s.normal_force, &s.tangential_force);
   for (std::size_t b2 = 0; b2 < model.bonds.size(); ++b2) {
-    const Vec3 n = (1.0 / model.bonds.initial_length[b2]) * model.offset0[b2];
+    const Vec3 n = net.normal(b2);
     const Vec3 du = s.u[model.bonds.j[b2]] - s.u[model.bonds.i[b2]];
     s.shear_displacement[b2] = du - dot(n, du) * n;
     s.previous_spring[b2] = model.kt[b2] * s.shear_displacement[b2];

@@ -38,6 +38,7 @@ struct StaticResult {
   double unbalanced_ratio = 0;  // of the final state, as the explicit solver defines it
   long equations = 0;           // unknowns of the fixed point: free displacements + 6 N stresses
   long matrix_nonzeros = 0;     // of the spring stiffness matrix (lower triangle)
+  double factor_nonzeros = 0, factor_flops = 0;  // of its Cholesky factor (CHOLMOD; 0 otherwise)
   double factor_seconds = 0, solve_seconds = 0, wall_seconds = 0;
   std::string failure;  // why it did not converge, empty if it did
 };

@@ -123,24 +123,26 @@ UcsModel make_ucs_model(Packing packing, BondList bonds, std::vector<double> are
 void displacement_gradients(const UcsModel& model, const std::vector<Vec3>& u,
                             std::vector<std::array<double, 9>>& gradient) {
   const std::size_t ns = model.spheres();
-  std::vector<std::array<double, 9>> sum(ns, std::array<double, 9>{});
+  // Σ Δu ⊗ d accumulates in `gradient` itself (its storage is reused from call to call), then
+  // each sphere's sum is turned into its gradient in place.
+  gradient.assign(ns, std::array<double, 9>{});
   for (std::size_t b = 0; b < model.bonds.size(); ++b) {
     const int i = model.bonds.i[b], j = model.bonds.j[b];
     const Vec3 du = u[j] - u[i], d = model.offset0[b];
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 3; ++c) {
         const double t = du[r] * d[c];  // the same for both ends: (−Δu) ⊗ (−d)
-        sum[i][3 * r + c] += t;
-        sum[j][3 * r + c] += t;
+        gradient[i][3 * r + c] += t;
+        gradient[j][3 * r + c] += t;
       }
   }
-  gradient.resize(ns);
   for (std::size_t s = 0; s < ns; ++s) {
+    const std::array<double, 9> sum = gradient[s];
     const auto& k = model.inverse_neighbour_fabric[s];
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 3; ++c)
         gradient[s][3 * r + c] =
-            sum[s][3 * r] * k[c] + sum[s][3 * r + 1] * k[3 + c] + sum[s][3 * r + 2] * k[6 + c];
+            sum[3 * r] * k[c] + sum[3 * r + 1] * k[3 + c] + sum[3 * r + 2] * k[6 + c];
   }
 }
 

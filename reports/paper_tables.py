@@ -45,6 +45,23 @@ def run(demfem, scene, out):
     return s
 
 
+def variant(args, scene, name, suffix, label, changes):
+    """Runs (or with --reuse reads) the scene with `changes` merged into its sections, under
+    RUNS-SUFFIX/NAME; returns the summary's `dem` part."""
+    out_root = args.runs + "-" + suffix
+    out = os.path.join(out_root, name)
+    if args.reuse and os.path.exists(os.path.join(out, "summary.json")):
+        return json.load(open(os.path.join(out, "summary.json"))).get("dem", {})
+    scene_json = json.load(open(scene))
+    for section, values in changes.items():
+        scene_json[section].update(values)
+    os.makedirs(out_root, exist_ok=True)
+    path = os.path.join(out_root, name + ".json")
+    json.dump(scene_json, open(path, "w"), indent=2)
+    print(f"running {name} {label} ...", file=sys.stderr, flush=True)
+    return run(args.demfem, path, out).get("dem", {})
+
+
 def pct(x):
     return "—" if x is None else f"{100 * x:+.1f} %"
 
@@ -71,39 +88,15 @@ def main():
                     s = run(args.demfem, scene, out)
                 d = s.get("dem", {})
                 measure = PAPER_MEASURE[packing]
-                # The same scene on the exact power-diagram areas (a third column).
-                exact_out = os.path.join(args.runs + "-exact", name)
-                if args.reuse and os.path.exists(os.path.join(exact_out, "summary.json")):
-                    x = json.load(open(os.path.join(exact_out, "summary.json")))
-                else:
-                    scene_json = json.load(open(scene))
-                    scene_json["dem"]["area_model"] = "exact"
-                    os.makedirs(args.runs + "-exact", exist_ok=True)
-                    exact_scene = os.path.join(args.runs + "-exact", name + ".json")
-                    json.dump(scene_json, open(exact_scene, "w"), indent=2)
-                    print(f"running {name} with exact areas ...", file=sys.stderr, flush=True)
-                    x = run(args.demfem, exact_scene, exact_out)
-                xd = x.get("dem", {})
-                # Exact cells solved statically (a fourth column): bonds = power-diagram faces,
-                # exact areas, the law's fixed point by GMRES (the cartesian cube's 390k unknowns
-                # take about 2 minutes and 4.4 GB to factor).
-                cd = {}
-                if True:
-                    cells_out = os.path.join(args.runs + "-cells", name)
-                    if args.reuse and os.path.exists(os.path.join(cells_out, "summary.json")):
-                        c = json.load(open(os.path.join(cells_out, "summary.json")))
-                    else:
-                        scene_json = json.load(open(scene))
-                        scene_json["packing"]["bonds"] = "power_faces"
-                        scene_json["dem"]["area_model"] = "exact"
-                        scene_json["dem"]["solver"] = "static"
-                        os.makedirs(args.runs + "-cells", exist_ok=True)
-                        cells_scene = os.path.join(args.runs + "-cells", name + ".json")
-                        json.dump(scene_json, open(cells_scene, "w"), indent=2)
-                        print(f"running {name} on exact cells, static ...", file=sys.stderr,
-                              flush=True)
-                        c = run(args.demfem, cells_scene, cells_out)
-                    cd = c.get("dem", {})
+                # The same scene on the exact power-diagram areas (a third column), and on exact
+                # cells solved statically (a fourth): bonds = power-diagram faces, exact areas,
+                # the law's fixed point by GMRES (the cartesian cube's 390k unknowns take about
+                # 2 minutes and 4.4 GB to factor).
+                xd = variant(args, scene, name, "exact", "with exact areas",
+                             {"dem": {"area_model": "exact"}})
+                cd = variant(args, scene, name, "cells", "on exact cells, static",
+                             {"packing": {"bonds": "power_faces"},
+                              "dem": {"area_model": "exact", "solver": "static"}})
                 row = {
                     "scene": name, "packing": packing, "law": law, "nu_input": nu,
                     "paper_E_error_pct": PAPER[(packing, law, nu)][0],
