@@ -44,9 +44,7 @@ add_subdirectory(dem)
 if(DEMFEM_WITH_FEM AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fem/CMakeLists.txt)
   add_subdirectory(fem)
 endif()
-if(DEMFEM_WITH_CGAL AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/compare/CMakeLists.txt)
-  add_subdirectory(compare)
-endif()
+add_subdirectory(compare)  # the field comparison always; the CGAL areas with DEMFEM_WITH_CGAL
 add_subdirectory(apps)
 
 if(DEMFEM_TESTS)

@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <stdio.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -18,6 +19,7 @@
 
 #include "apps/mpi_session.h"
 #include "apps/pipeline.h"
+#include "common/atomic_file.h"
 #include "common/errors.h"
 #include "common/h5file.h"
 #include "common/scene.h"
@@ -125,6 +127,67 @@ std::string file_fingerprint(const std::string& path) {
   return hex;
 }
 
+void print_comparison(const json& c) {
+  auto pct = [](const json& v) {
+    return v.is_number() ? std::to_string(100 * v.get<double>()).substr(0, 6) + " %"
+                         : std::string("n/a");
+  };
+  std::printf(
+      "compare: displacement error L2 %s (interior %s), stress error L2 %s (interior %s), E vs "
+      "FEM %s\n",
+      pct(c["displacement_error_l2"]).c_str(), pct(c["displacement_error_l2_interior"]).c_str(),
+      pct(c["stress_error_l2"]).c_str(), pct(c["stress_error_l2_interior"]).c_str(),
+      pct(c["E_error_vs_fem"]).c_str());
+}
+
+json read_summary(const std::string& run_dir) {
+  const std::string path = run_dir + "/summary.json";
+  std::ifstream in(path);
+  if (!in) throw FileError(path + " does not exist: not a run directory");
+  json summary = json::parse(in, nullptr, false);
+  if (summary.is_discarded() || !summary.is_object() || !summary.contains("demfem") ||
+      !summary["demfem"].contains("scene"))
+    throw FileError(path + " is not a demfem summary (no demfem.scene)");
+  return summary;
+}
+
+// `demfem compare RUN_DIR`: the comparison stage on a finished run; adds `compare` to its
+// summary.json (compare.h5 first, then the summary, each atomically).
+int compare_run(const std::string& run_dir) {
+  json summary = read_summary(run_dir);
+  const json& prov = summary["demfem"];
+  const Scene scene = parse_scene(prov["scene"], prov.value("scene_file", run_dir));
+  summary["compare"] = run_compare_stage(run_dir, scene, summary);
+  write_file_atomically(run_dir + "/summary.json", summary.dump(2) + "\n");
+  print_comparison(summary["compare"]);
+  std::printf("wrote %s/compare.h5, compare.xdmf and summary.json\n", run_dir.c_str());
+  return exit_ok;
+}
+
+// `demfem report RUN_DIR`: report.md + report.html with matplotlib figures, written by
+// reports/make_report.py through Debian's /usr/bin/python3 (the one with numpy and matplotlib).
+int report_run(const std::string& run_dir) {
+  read_summary(run_dir);
+  const std::string script = std::string(DEMFEM_SOURCE_DIR) + "/reports/make_report.py";
+  if (!fs::exists(script)) throw FileError(script + " does not exist (source tree moved?)");
+  const pid_t pid = ::fork();
+  if (pid < 0) throw std::runtime_error(std::string("fork: ") + std::strerror(errno));
+  if (pid == 0) {
+    ::execl("/usr/bin/python3", "/usr/bin/python3", script.c_str(), run_dir.c_str(),
+            static_cast<char*>(nullptr));
+    std::fprintf(stderr, "demfem: error: cannot run /usr/bin/python3: %s\n", std::strerror(errno));
+    ::_exit(127);
+  }
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+    std::fprintf(stderr, "demfem: error: the report script failed (%s)\n", script.c_str());
+    return exit_bad_file;
+  }
+  return exit_ok;
+}
+
 int run_scene(const std::string& scene_path, const std::string& out_dir, Stages stages, bool quiet,
               const MpiSession& mpi, CheckpointOptions checkpoints = {}) {
   RunContext ctx;
@@ -158,6 +221,8 @@ int run_scene(const std::string& scene_path, const std::string& out_dir, Stages 
   if (stages.areas) summary["areas"] = run_areas_stage(ctx, packing);
   if (stages.dem) summary["dem"] = run_dem_stage(ctx, packing, std::move(bonds));
   if (stages.fem) summary["fem"] = run_fem_stage(ctx, packing);
+  if (stages.dem && stages.fem && mpi.rank() == 0 && summary["dem"].value("stable", false))
+    summary["compare"] = run_compare_stage(ctx.out_dir, ctx.scene, summary);
   if (stop_requested) throw InterruptedError("interrupted; nothing was moved into " + out_dir);
   write_summary(ctx, summary);
   staged.commit();
@@ -194,6 +259,7 @@ int run_scene(const std::string& scene_path, const std::string& out_dir, Stages 
                   f["nu"].get<double>(), f["dofs"].get<long long>(),
                   f["wall_seconds"].get<double>());
     }
+    if (summary.contains("compare")) print_comparison(summary["compare"]);
     std::printf("wrote %s/summary.json\n", out_dir.c_str());
   }
   return exit_ok;
@@ -244,6 +310,13 @@ int main(int argc, char** argv) {
   pack->add_option("scene", scene, "scene file (JSON)")->required();
   pack->add_option("--out", packing_out, "packing file (.h5)")->required();
 
+  std::string run_dir;
+  auto* compare_cmd =
+      app.add_subcommand("compare", "DEM against FEM at the sphere centres of a finished run");
+  compare_cmd->add_option("run_dir", run_dir, "run directory (with dem.h5, fem.h5)")->required();
+  auto* report_cmd = app.add_subcommand("report", "write report.html and report.md of a run");
+  report_cmd->add_option("run_dir", run_dir, "run directory")->required();
+
   auto* validate = app.add_subcommand("validate", "check a scene file and exit");
   validate->add_option("scene", scene, "scene file (JSON)")->required();
 
@@ -272,6 +345,8 @@ int main(int argc, char** argv) {
       std::printf("wrote %s: %zu spheres\n", packing_out.c_str(), p.size());
       return exit_ok;
     }
+    if (*compare_cmd) return mpi.rank() == 0 ? compare_run(output_path(run_dir).string()) : exit_ok;
+    if (*report_cmd) return mpi.rank() == 0 ? report_run(output_path(run_dir).string()) : exit_ok;
     if (*validate) {
       const Scene s = read_scene(scene);
       validate_run_inputs(s);

@@ -15,6 +15,7 @@
 #include "common/atomic_file.h"
 #include "common/errors.h"
 #include "common/h5file.h"
+#include "compare/field_comparison.h"
 #include "dem/area_models.h"
 #include "dem/bonds.h"
 #include "dem/explicit_solver.h"
@@ -575,6 +576,85 @@ json run_fem_stage(const RunContext& ctx, const dem::Packing& packing) {
   (void)packing;
   throw InputError("fem", "this build has no FEM (deal.II) stage");
 #endif
+}
+
+namespace {
+
+json vector_json(Vec3 v) {
+  return json::array({v.x, v.y, v.z});
+}
+
+// Macro errors of the DEM against the input and against the FEM: E (Eq. 25) and each ν measure;
+// the FEM's ν is its side faces' lateral strain.
+void add_macro_errors(json& j, const json& dem, const json& fem, double E, double nu) {
+  auto error = [](const json& measured, double expected) {
+    return measured.is_number() ? finite_or_null(relative_error(measured.get<double>(), expected))
+                                : json(nullptr);
+  };
+  const double fem_E = fem["E_macro"].is_number() ? fem["E_macro"].get<double>() : std::nan("");
+  const double fem_nu = fem["nu"].is_number() ? fem["nu"].get<double>() : std::nan("");
+  j["E_error_vs_input"] = error(dem["E_macro"], E);
+  j["E_error_vs_fem"] = error(dem["E_macro"], fem_E);
+  for (const char* key : {"nu_diagonal", "nu_bonds", "nu_faces", "nu_interior"}) {
+    const json value = dem.contains(key) ? dem[key] : json(nullptr);
+    j[std::string(key) + "_error_vs_input"] = error(value, nu);
+    j[std::string(key) + "_error_vs_fem"] = error(value, fem_nu);
+  }
+}
+
+}  // namespace
+
+json run_compare_stage(const std::string& run_dir, const Scene& scene, const json& summary) {
+  for (const char* section : {"dem", "fem"})
+    if (!summary.contains(section))
+      throw FileError(run_dir + "/summary.json has no " + section +
+                      " section: compare needs a run with both the DEM and the FEM stage");
+  const json& dem_summary = summary["dem"];
+  if (!dem_summary.value("stable", false))
+    throw FileError(run_dir + ": the DEM run is not stable or did not converge (" +
+                    dem_summary.value("instability", std::string("no field")) +
+                    "): there is no field to compare");
+  const std::string dem_file = run_dir + "/dem.h5", fem_file = run_dir + "/fem.h5";
+  for (const std::string& f : {dem_file, fem_file})
+    if (!std::filesystem::exists(f)) throw FileError(f + " does not exist");
+  const compare::DiscreteField dem = compare::read_discrete_field(dem_file);
+  const compare::ContinuumField fem = compare::read_continuum_field(fem_file);
+  compare::ComparisonOptions options;
+  {
+    const h5::File f(dem_file, h5::File::Mode::read);
+    const std::vector<double> box = f.read_attribute_doubles("/", "box");
+    if (box.size() != 3) throw FileError(dem_file + ": attribute box must hold 3 numbers");
+    options.box = {box[0], box[1], box[2]};
+  }
+  options.interior_layers = scene.measure.interior_layers;
+  const compare::FieldComparison c = compare::compare_fields(dem, fem, options);
+  compare::write_comparison(run_dir, dem, fem, c, options.box);
+
+  json j;
+  j["file"] = "compare.h5";
+  j["rigid_translation"] = vector_json(c.rigid.translation);
+  j["rigid_rotation"] = vector_json(c.rigid.rotation);
+  j["layer_thickness"] = c.layer_thickness;
+  j["interior_layers"] = c.interior_layers;
+  j["interior_spheres"] = c.interior_spheres;
+  j["displacement_error_l2"] = finite_or_null(c.displacement_error_l2);
+  j["displacement_error_max"] = finite_or_null(c.displacement_error_max);
+  j["displacement_error_l2_interior"] = finite_or_null(c.displacement_error_l2_interior);
+  j["displacement_error_max_interior"] = finite_or_null(c.displacement_error_max_interior);
+  j["strain_error_l2"] = finite_or_null(c.strain_error_l2);
+  j["strain_error_l2_interior"] = finite_or_null(c.strain_error_l2_interior);
+  j["stress_error_l2"] = finite_or_null(c.stress_error_l2);
+  j["stress_error_l2_interior"] = finite_or_null(c.stress_error_l2_interior);
+  j["stress_zz_mean_error"] = finite_or_null(c.stress_zz_mean_error);
+  j["nu_field_bonds"] = c.nu_field_bonds;
+  j["nu_field_mean"] = finite_or_null(c.nu_field_mean);
+  j["nu_field_std"] = finite_or_null(c.nu_field_std);
+  j["nu_field_p05"] = finite_or_null(c.nu_field_p05);
+  j["nu_field_p95"] = finite_or_null(c.nu_field_p95);
+  j["nu_field_fem_mean"] = finite_or_null(c.nu_field_fem_mean);
+  j["nu_field_error_rms"] = finite_or_null(c.nu_field_error_rms);
+  add_macro_errors(j, dem_summary, summary["fem"], scene.material.E, scene.material.nu);
+  return j;
 }
 
 }  // namespace demfem

@@ -42,6 +42,10 @@ nlohmann::json run_areas_stage(const RunContext& ctx, const dem::Packing& packin
 nlohmann::json run_dem_stage(const RunContext& ctx, const dem::Packing& packing,
                              dem::BondList bonds);
 nlohmann::json run_fem_stage(const RunContext& ctx, const dem::Packing& packing);
+// DEM against FEM in a run directory that holds dem.h5, fem.h5 and the summary so far: writes
+// compare.h5 + compare.xdmf there and returns the `compare` section (docs/compare.md).
+nlohmann::json run_compare_stage(const std::string& run_dir, const Scene& scene,
+                                 const nlohmann::json& summary);
 
 // Provenance recorded in every output: scene, commit, compiler, threads, seed.
 nlohmann::json provenance(const RunContext& ctx);

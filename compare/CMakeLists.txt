@@ -1,4 +1,13 @@
+# ---- demfem_compare: DEM against FEM at the sphere centres (no deal.II, no CGAL). ----
+add_library(demfem_compare STATIC field_comparison.cc)
+target_include_directories(demfem_compare PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
+target_link_libraries(demfem_compare PUBLIC demfem_dem demfem_common PRIVATE demfem_h5)
+target_compile_options(demfem_compare PRIVATE ${DEMFEM_WARNINGS})
+
 # ---- demfem_power: exact power-diagram areas (CGAL). Owner: power-diagram engineer. ----
+if(NOT DEMFEM_WITH_CGAL)
+  return()
+endif()
 find_package(CGAL REQUIRED)
 add_library(demfem_power STATIC power_diagram.cc power_diagram_io.cc)
 target_include_directories(demfem_power PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)

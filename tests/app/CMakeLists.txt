@@ -9,6 +9,13 @@ add_test(NAME app.small_run_outputs
          COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_outputs.py ${DEMFEM_EXE}
                  ${CMAKE_CURRENT_SOURCE_DIR}/small_staggered.json ${CMAKE_CURRENT_BINARY_DIR}/run)
 set_tests_properties(app.bad_input_corpus app.small_run_outputs PROPERTIES TIMEOUT 300)
+if(TARGET demfem_fem)
+  add_test(NAME app.compare_stage
+           COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_compare.py ${DEMFEM_EXE}
+                   ${CMAKE_CURRENT_SOURCE_DIR}/small_staggered_fem.json
+                   ${CMAKE_CURRENT_BINARY_DIR}/compare)
+  set_tests_properties(app.compare_stage PROPERTIES TIMEOUT 120)
+endif()
 add_test(NAME app.unstable_is_reported
          COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_unstable.py ${DEMFEM_EXE}
                  ${CMAKE_CURRENT_SOURCE_DIR}/unstable_nu05.json ${CMAKE_CURRENT_BINARY_DIR}/unstable)
