@@ -6,7 +6,7 @@ if(NOT DEMFEM_GIT_COMMIT)
   set(DEMFEM_GIT_COMMIT unknown)
 endif()
 
-add_library(demfem_pipeline STATIC pipeline.cc mpi_session.cc)
+add_library(demfem_pipeline STATIC pipeline.cc sweep.cc mpi_session.cc)
 target_include_directories(demfem_pipeline PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(demfem_pipeline PUBLIC demfem_compare demfem_dem_io demfem_dem demfem_common demfem_h5 MPI::MPI_C)
 target_compile_definitions(demfem_pipeline PRIVATE DEMFEM_GIT_COMMIT="${DEMFEM_GIT_COMMIT}")

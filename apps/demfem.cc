@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <chrono>
 #include <cstring>
 
 #include <CLI/CLI.hpp>
@@ -19,6 +20,7 @@
 
 #include "apps/mpi_session.h"
 #include "apps/pipeline.h"
+#include "apps/sweep.h"
 #include "common/atomic_file.h"
 #include "common/errors.h"
 #include "common/h5file.h"
@@ -189,7 +191,7 @@ int report_run(const std::string& run_dir) {
 }
 
 int run_scene(const std::string& scene_path, const std::string& out_dir, Stages stages, bool quiet,
-              const MpiSession& mpi, CheckpointOptions checkpoints = {}) {
+              const MpiSession& mpi, CheckpointOptions checkpoints = {}, bool print_result = true) {
   RunContext ctx;
   ctx.checkpoint_path = output_path(out_dir).string() + ".checkpoint.h5";
   ctx.checkpoint_every = checkpoints.every;
@@ -229,6 +231,8 @@ int run_scene(const std::string& scene_path, const std::string& out_dir, Stages 
   if (mpi.rank() == 0) {
     std::error_code ec;
     fs::remove(ctx.checkpoint_path, ec);  // the result supersedes it
+  }
+  if (mpi.rank() == 0 && print_result) {
     if (summary.contains("dem")) {
       const json& d = summary["dem"];
       if (d.contains("note"))
@@ -262,6 +266,72 @@ int run_scene(const std::string& scene_path, const std::string& out_dir, Stages 
     if (summary.contains("compare")) print_comparison(summary["compare"]);
     std::printf("wrote %s/summary.json\n", out_dir.c_str());
   }
+  return exit_ok;
+}
+
+std::string percent(const json& row, const std::string& key) {
+  if (!row.contains(key) || !row[key].is_number()) return "n/a";
+  char text[32];
+  std::snprintf(text, sizeof text, "%+.2f %%", 100 * row[key].get<double>());
+  return text;
+}
+
+// `demfem sweep SWEEP.json`: every case validated first, then run in order into
+// OUT/cases/NNN/; OUT/sweep.json and sweep.csv at the end. The whole sweep is staged like a run:
+// OUT appears complete or not at all. A case whose solver fails is a row with its error.
+int run_sweep(const std::string& sweep_path, const std::string& out_dir, const MpiSession& mpi) {
+  if (mpi.size() > 1) throw InputError("", "sweep runs on one rank (its cases run one at a time)");
+  const Sweep sweep = read_sweep(sweep_path);
+  if (fs::exists(out_dir) && !fs::is_directory(out_dir))
+    throw InputError("--out", out_dir + " exists and is not a directory");
+  StagedOutput staged(out_dir, mpi);
+  fs::create_directories(staged.dir() + "/cases");
+  std::vector<json> rows;
+  const auto sweep_start = std::chrono::steady_clock::now();
+  for (std::size_t k = 0; k < sweep.cases.size(); ++k) {
+    const SweepCase& c = sweep.cases[k];
+    const std::string scene_file = staged.dir() + "/cases/" + c.id + ".json";
+    const std::string case_dir = staged.dir() + "/cases/" + c.id;
+    write_file_atomically(scene_file, c.scene.dump(2) + "\n");
+    const auto start = std::chrono::steady_clock::now();
+    json row;
+    try {
+      run_scene(scene_file, case_dir, Stages{true, false, true, false, true}, true, mpi, {}, false);
+      const double seconds =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      std::ifstream in(case_dir + "/summary.json");
+      row = sweep_row(c, json::parse(in), seconds);
+    } catch (const SolverError& e) {
+      row = sweep_row(c, json::object(), 0);
+      row["error"] = e.what();
+    } catch (const FileError& e) {
+      row = sweep_row(c, json::object(), 0);
+      row["error"] = e.what();
+    }
+    if (stop_requested) throw InterruptedError("interrupted; nothing was moved into " + out_dir);
+    std::string result;
+    if (row.contains("error"))
+      result = "error: " + row["error"].get<std::string>();
+    else if (row.contains("dem.stable") && !row["dem.stable"].get<bool>())
+      result = row.value("dem.solver", "") == "static"
+                   ? "static solver did not converge"
+                   : "UNSTABLE at step " + std::to_string(row.value("dem.unstable_step", 0L));
+    else if (row.contains("dem.E_error"))
+      result =
+          "E " + percent(row, "dem.E_error") + ", nu faces " + percent(row, "dem.nu_faces_error");
+    else if (row.contains("fem.E_macro"))
+      result = "fem E_macro " + std::to_string(row["fem.E_macro"].get<double>());
+    std::printf("[%zu/%zu] %s: %s, %.2f s\n", k + 1, sweep.cases.size(),
+                c.scene["description"].get<std::string>().c_str(), result.c_str(),
+                row["case_seconds"].get<double>());
+    std::fflush(stdout);
+    rows.push_back(std::move(row));
+  }
+  write_sweep_tables(staged.dir(), sweep, rows);
+  staged.commit();
+  std::printf(
+      "wrote %s/sweep.json and sweep.csv: %zu cases in %.1f s\n", out_dir.c_str(), rows.size(),
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - sweep_start).count());
   return exit_ok;
 }
 
@@ -310,6 +380,11 @@ int main(int argc, char** argv) {
   pack->add_option("scene", scene, "scene file (JSON)")->required();
   pack->add_option("--out", packing_out, "packing file (.h5)")->required();
 
+  std::string sweep_file;
+  auto* sweep_cmd = app.add_subcommand("sweep", "run a family of scenes (docs/sweep.md)");
+  sweep_cmd->add_option("sweep", sweep_file, "sweep file (JSON)")->required();
+  sweep_cmd->add_option("--out", out, "output directory")->capture_default_str();
+
   std::string run_dir;
   auto* compare_cmd =
       app.add_subcommand("compare", "DEM against FEM at the sphere centres of a finished run");
@@ -345,6 +420,7 @@ int main(int argc, char** argv) {
       std::printf("wrote %s: %zu spheres\n", packing_out.c_str(), p.size());
       return exit_ok;
     }
+    if (*sweep_cmd) return run_sweep(sweep_file, output_path(out).string(), mpi);
     if (*compare_cmd) return mpi.rank() == 0 ? compare_run(output_path(run_dir).string()) : exit_ok;
     if (*report_cmd) return mpi.rank() == 0 ? report_run(output_path(run_dir).string()) : exit_ok;
     if (*validate) {

@@ -1,12 +1,30 @@
 #!/usr/bin/python3
-"""Writes RUN_DIR/report.md (+ PNG figures) from a run directory: the macro errors of the DEM
-against the input and against the FEM, and the lateral and axial displacement profiles.
+"""Writes the verification report of one run directory, as RUN_DIR/report.md and
+RUN_DIR/report.html (same content), with its PNG figures beside them in RUN_DIR.
 
 Usage: /usr/bin/python3 reports/make_report.py RUN_DIR
+
+Reads RUN_DIR/summary.json (required), and where present RUN_DIR/dem.h5, fem.h5, compare.h5 and
+packing.h5 (docs/formats.md). Sections:
+  1. the run: scene, input E and ν, specimen, packing, law, areas, solver, sizes, wall times;
+  2. the macro errors in the layout of the paper's Tables 2-3 (DEM and FEM against the input, DEM
+     against FEM), and the exact power-diagram area checks (summary `areas`) if computed;
+  3. the field comparison (summary `compare`, compare.h5): field errors, rigid motion removed,
+     Poisson-field statistics;
+  4. figures: deformed mid-slice (paper Figs. 7-8), Poisson field (Figs. 9-10), field-error maps,
+     boundary profiles, displacement profiles.
+Whatever cannot be produced (unstable DEM, no FEM, no comparison) is skipped and listed as missing.
+The HTML is self-contained (inline CSS, no external resources) apart from the PNGs, which it
+references by relative path. report.md and report.html are written atomically.
+Exit status 1 with one line `make_report: error: ...` if RUN_DIR or summary.json is unusable.
 """
+import html
 import json
+import math
 import os
+import re
 import sys
+import tempfile
 
 import h5py
 import matplotlib
@@ -14,87 +32,877 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.collections import EllipseCollection  # noqa: E402
+from matplotlib.patches import Rectangle  # noqa: E402
+
+DPI = 110
+WIDTH_IN = 900 / DPI  # figures ~900 px wide
+MAGNIFIED_FRACTION = 0.08  # max displacement drawn as this fraction of the box
+FIGURE_FILES = ("deformed_shape.png", "poisson_field.png", "field_errors.png",
+                "boundary_profiles.png", "profiles.png", "packing_slice.png")
+NU_MEASURES = [("nu_diagonal", "ν longest diagonal (Eq. 26)"),
+               ("nu_bonds", "ν bond average (Eq. 26)"),
+               ("nu_faces", "ν side faces"),
+               ("nu_interior", "ν interior fit")]
+
+# The compare.h5 datasets the report reads (the others, e.g. the strain tensors, are not loaded).
+COMPARE_DATASETS = (
+    [f"spheres/{k}" for k in ("position", "displacement_dem", "displacement_fem",
+                              "displacement_error_relative", "stress_error", "nu_dem", "has_nu")]
+    + [f"bonds/{k}" for k in ("nu_dem", "nu_fem", "inclined")]
+    + [f"profiles/{g}/{k}" for g in ("platen", "side")
+       for k in ("distance", "count", "strain_zz_ratio", "stress_zz_ratio", "strain_error",
+                 "stress_error", "displacement_error")])
+DEM_NU_KEYS = ("position", "nu", "bond_nu", "inclined")  # dem.h5 fallback for the ν figure
+NUM_CLASS = ' class="num"'
+
+IMAGE_CHECK_SCRIPT = """<script>
+window.addEventListener('load', function () {
+  var imgs = Array.prototype.slice.call(document.images);
+  var ok = imgs.length > 0 && imgs.every(function (i) { return i.complete && i.naturalWidth > 0; });
+  document.body.setAttribute('data-images', imgs.length);
+  document.body.setAttribute('data-images-ok', ok ? 'true' : 'false');
+});
+</script>"""
+
+CSS = """
+body { font-family: "DejaVu Sans", Helvetica, Arial, sans-serif; max-width: 960px;
+       margin: 1.5em auto; padding: 0 1em; color: #222; line-height: 1.45; }
+h1 { font-size: 1.6em; border-bottom: 2px solid #ccc; padding-bottom: .2em; }
+h2 { font-size: 1.25em; margin-top: 1.8em; border-bottom: 1px solid #ddd; }
+table { border-collapse: collapse; margin: .8em 0; font-size: .92em; }
+th, td { border: 1px solid #ccc; padding: .25em .6em; text-align: left; }
+th { background: #f0f0f0; }
+td.num { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
+code, pre { font-family: "DejaVu Sans Mono", monospace; font-size: .9em; background: #f5f5f5; }
+pre { padding: .6em; overflow-x: auto; }
+figure { margin: 1.2em 0; }
+figure img { max-width: 100%; height: auto; border: 1px solid #eee; }
+figcaption { font-size: .9em; color: #444; font-style: italic; }
+.warning { border: 2px solid #c00; background: #fee; padding: .6em 1em; font-weight: bold; }
+.note { border-left: 4px solid #999; background: #f7f7f7; padding: .3em .8em; }
+"""
+
+
+class ReportError(Exception):
+    """A problem with the run directory that stops the report (exit 1)."""
+
+
+# ----------------------------------------------------------------------------------------------
+# Number formatting
+
+def is_num(x):
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
 def pct(x):
-    return "—" if x is None else f"{100 * x:+.2f} %"
+    """Signed percentage with 2 decimals; None/NaN -> '—'."""
+    return f"{100 * x:+.2f} %" if is_num(x) else "—"
 
 
-def main(run):
-    s = json.load(open(os.path.join(run, "summary.json")))
-    prov, dem, fem = s["demfem"], s.get("dem"), s.get("fem")
-    scene = prov["scene"]
-    mat = scene["material"]
-    E, nu = mat["E"], mat["nu"]
-    caption = f"scene `{os.path.basename(prov['scene_file'])}`, commit {prov['commit']}"
-    lines = [f"# UCS verification: {scene.get('name', os.path.basename(run))}", "",
-             scene.get("description", ""), "",
-             f"Input: E = {E:g} Pa, ν = {nu:g}; specimen {scene['specimen']['size']} m; "
-             f"packing {scene['packing']['kind']}; {caption}.", ""]
-    if dem:
-        lines += [f"DEM: {dem['spheres']} spheres, {dem['bonds']} bonds (coordination "
-                  f"{dem['coordination']:.2f}), {dem['law']} law (Poisson term "
-                  f"{'on' if dem['poisson_term'] else 'off'}, shear term "
-                  f"{'on' if dem['shear_term'] else 'off'}), {dem['area_model']} areas; "
-                  f"{dem['steps']} explicit steps, {dem['wall_seconds']:.1f} s.", ""]
-        if not dem["stable"]:
-            lines += [f"**The DEM run became unstable at step {dem['unstable_step']}** "
-                      f"({dem['instability']}); no measurement is reported.", ""]
-    rows = [("quantity", "DEM", "DEM error vs input", "FEM", "FEM error vs input", "DEM vs FEM")]
-    if dem and dem["stable"]:
-        fE = fem["E_macro"] if fem else None
-        fnu = fem["nu"] if fem else None
-        rows.append(("E_macro (Eq. 25)", f"{dem['E_macro']:.5g} Pa", pct(dem["E_error"]),
-                     f"{fE:.5g} Pa" if fem else "—", pct(fem["E_error"]) if fem else "—",
-                     pct(dem["E_macro"] / fE - 1) if fem else "—"))
-        for key, label in [("nu_diagonal", "ν longest diagonal (Eq. 26)"),
-                           ("nu_bonds", "ν bond average (Eq. 26)"),
-                           ("nu_faces", "ν side faces"), ("nu_interior", "ν interior fit")]:
-            v = dem.get(key)
-            rows.append((label, "—" if v is None else f"{v:.5f}", pct(dem.get(key + "_error")),
-                         f"{fnu:.5f}" if fem else "—", pct(fem["nu_error"]) if fem else "—",
-                         "—" if (v is None or not fem) else pct(v / fnu - 1)))
-        rows.append(("E interior (platen stress / interior strain)", f"{dem['E_interior']:.5g} Pa",
-                     pct(dem["E_interior_error"]), "", "", ""))
-    lines += ["| " + " | ".join(rows[0]) + " |", "|" + "---|" * len(rows[0])]
-    lines += ["| " + " | ".join(r) + " |" for r in rows[1:]]
-    lines.append("")
-    if fem:
-        lines += [f"FEM: Q{fem['degree']}, {fem['dofs']} DoFs, {fem['cells']} cells, "
-                  f"{fem['refinements']} refinements, {fem['wall_seconds']:.2f} s on "
-                  f"{fem['mpi_ranks']} rank(s).", ""]
+def val(x, unit="", fixed=False):
+    """Value with 5 significant digits (fixed: trailing zeros kept); None/NaN -> '—'."""
+    if not is_num(x):
+        return "—"
+    return (f"{x:#.5g}" if fixed else f"{x:.5g}") + (f" {unit}" if unit else "")
 
-    dem_h5 = os.path.join(run, "dem.h5")
-    if dem and dem["stable"] and os.path.exists(dem_h5):
-        with h5py.File(dem_h5) as f:
-            x = f["spheres/position"][...]
-            u = f["spheres/displacement"][...]
-        L = np.array(scene["specimen"]["size"])
-        strain = scene.get("load", {}).get("strain", 1e-4)
-        fig, ax = plt.subplots(1, 2, figsize=(10, 4))
-        ax[0].plot(x[:, 0] - L[0] / 2, u[:, 0] / strain, ".", ms=2, label="DEM spheres")
-        xx = np.linspace(-L[0] / 2, L[0] / 2, 2)
-        ax[0].plot(xx, nu * xx, "k-", label=f"continuum ν = {nu:g}")
-        ax[0].set_xlabel("x − Lx/2 (m)")
-        ax[0].set_ylabel("u_x / ε (m)")
-        ax[0].legend()
-        ax[1].plot(x[:, 2], u[:, 2] / strain, ".", ms=2, label="DEM spheres")
-        zz = np.linspace(0, L[2], 2)
-        ax[1].plot(zz, -(zz - L[2] / 2), "k-", label="continuum")
-        ax[1].set_xlabel("z (m)")
-        ax[1].set_ylabel("u_z / ε (m)")
-        ax[1].legend()
-        fig.suptitle(f"Displacement profiles — {caption}", fontsize=9)
-        fig.tight_layout()
-        fig.savefig(os.path.join(run, "profiles.png"), dpi=110)
+
+def vec(v, unit=""):
+    if not isinstance(v, (list, tuple)) or not v:
+        return "—"
+    return "(" + ", ".join(val(c) for c in v) + ")" + (f" {unit}" if unit else "")
+
+
+def rel(a, b):
+    return a / b - 1 if is_num(a) and is_num(b) and b != 0 else None
+
+
+def first(*xs):
+    """The first value that is a number, else None."""
+    return next((x for x in xs if is_num(x)), None)
+
+
+def get(d, *keys):
+    """Nested dict lookup; None where any level is missing."""
+    for k in keys:
+        if not isinstance(d, dict) or k not in d:
+            return None
+        d = d[k]
+    return d
+
+
+# ----------------------------------------------------------------------------------------------
+# Document model, rendered both as Markdown and as HTML. Inline text uses **bold** and `code`.
+
+class Document:
+    def __init__(self):
+        self.blocks = []
+        self.figures = 0
+
+    def heading(self, level, text):
+        self.blocks.append(("heading", level, text))
+
+    def para(self, text):
+        self.blocks.append(("para", text))
+
+    def warning(self, text):
+        self.blocks.append(("warning", text))
+
+    def note(self, text):
+        self.blocks.append(("note", text))
+
+    def code(self, text):
+        self.blocks.append(("code", text))
+
+    def table(self, header, rows, numeric_from=1):
+        """numeric_from: index of the first right-aligned column."""
+        self.blocks.append(("table", header, rows, numeric_from))
+
+    def figure(self, file, alt, caption):
+        self.figures += 1
+        self.blocks.append(("figure", file, alt, f"Figure {self.figures}: {caption}"))
+
+    # -- Markdown
+    def markdown(self):
+        out = []
+        for b in self.blocks:
+            kind = b[0]
+            if kind == "heading":
+                out += ["#" * b[1] + " " + b[2], ""]
+            elif kind == "para":
+                out += [b[1], ""]
+            elif kind == "warning":
+                out += [f"> **⚠ {b[1]}**", ""]
+            elif kind == "note":
+                out += [f"> {b[1]}", ""]
+            elif kind == "code":
+                out += ["```", b[1], "```", ""]
+            elif kind == "table":
+                header, rows = b[1], b[2]
+                cell = lambda c: str(c).replace("|", "\\|")  # noqa: E731
+                out.append("| " + " | ".join(cell(c) for c in header) + " |")
+                out.append("|" + "---|" * len(header))
+                out += ["| " + " | ".join(cell(c) for c in r) + " |" for r in rows]
+                out.append("")
+            elif kind == "figure":
+                out += [f"![{b[2]}]({b[1]})", "", f"*{b[3]}*", ""]
+        return "\n".join(out).rstrip() + "\n"
+
+    # -- HTML
+    @staticmethod
+    def inline(text):
+        t = html.escape(text, quote=False)
+        t = re.sub(r"`([^`]+)`", r"<code>\1</code>", t)
+        return re.sub(r"\*\*(.+?)\*\*", r"<strong>\1</strong>", t)
+
+    def html(self, title):
+        h = ["<!DOCTYPE html>", '<html lang="en">', "<head>", '<meta charset="utf-8">',
+             f"<title>{html.escape(title)}</title>", f"<style>{CSS}</style>",
+             IMAGE_CHECK_SCRIPT, "</head>", "<body>"]
+        for b in self.blocks:
+            kind = b[0]
+            if kind == "heading":
+                h.append(f"<h{b[1]}>{self.inline(b[2])}</h{b[1]}>")
+            elif kind == "para":
+                h.append(f"<p>{self.inline(b[1])}</p>")
+            elif kind == "warning":
+                h.append(f'<div class="warning">⚠ {self.inline(b[1])}</div>')
+            elif kind == "note":
+                h.append(f'<p class="note">{self.inline(b[1])}</p>')
+            elif kind == "code":
+                h.append(f"<pre><code>{html.escape(b[1])}</code></pre>")
+            elif kind == "table":
+                header, rows, nf = b[1], b[2], b[3]
+                h.append("<table>")
+                h.append("<tr>" + "".join(f"<th>{self.inline(str(c))}</th>" for c in header)
+                         + "</tr>")
+                for r in rows:
+                    cells = [f"<td{NUM_CLASS if i >= nf else ''}>{self.inline(str(c))}</td>"
+                             for i, c in enumerate(r)]
+                    h.append("<tr>" + "".join(cells) + "</tr>")
+                h.append("</table>")
+            elif kind == "figure":
+                h.append(f'<figure><img src="{html.escape(b[1])}" alt="{html.escape(b[2])}">'
+                         f"<figcaption>{self.inline(b[3])}</figcaption></figure>")
+        h += ["</body>", "</html>"]
+        return "\n".join(h) + "\n"
+
+
+# ----------------------------------------------------------------------------------------------
+# Run data
+
+class Run:
+    """Everything the report reads from RUN_DIR; optional parts are None where absent."""
+
+    def __init__(self, path):
+        self.path = path
+        if not os.path.isdir(path):
+            raise ReportError(f"run directory {path} does not exist")
+        spath = os.path.join(path, "summary.json")
+        if not os.path.isfile(spath):
+            raise ReportError(f"{spath} is missing")
+        try:
+            with open(spath) as f:
+                self.summary = json.load(f)
+        except (OSError, ValueError) as e:
+            raise ReportError(f"{spath} is unreadable: {e}") from None
+        s = self.summary
+        for keys in [("demfem", "scene_file"), ("demfem", "commit"), ("demfem", "scene"),
+                     ("demfem", "scene", "material", "E"), ("demfem", "scene", "material", "nu")]:
+            if get(s, *keys) is None:
+                raise ReportError(f"{spath} has no key {'.'.join(keys)}")
+        self.prov = s["demfem"]
+        self.scene = self.prov["scene"]
+        self.E = self.scene["material"]["E"]
+        self.nu = self.scene["material"]["nu"]
+        self.box = np.array(get(self.scene, "specimen", "size") or [np.nan] * 3, dtype=float)
+        self.dem = s.get("dem")
+        self.fem = s.get("fem")
+        self.cmp = s.get("compare")
+        self.areas = s.get("areas")
+        self.dem_stable = bool(self.dem) and self.dem.get("stable", True) is not False
+        self.scene_file = self.prov["scene_file"]
+        self.commit = self.prov["commit"]
+        self.missing = []  # (what, why) for the "missing" section
+
+        self.dem_h5 = self._load("dem.h5", {"position": "spheres/position",
+                                            "displacement": "spheres/displacement",
+                                            "radius": "spheres/radius", "nu": "spheres/nu",
+                                            "bond_nu": "bonds/nu", "inclined": "bonds/inclined"},
+                                 wanted=self.dem_stable)
+        self.fem_h5 = self._load("fem.h5", {"position": "points/position",
+                                            "displacement": "points/displacement"},
+                                 wanted=bool(self.fem))
+        self.cmp_h5 = self._load_compare()
+        packing = self._load("packing.h5", {"radius": "spheres/radius",
+                                            "position": "spheres/position"}, wanted=False)
+        self.radius = first_array(get_arr(self.dem_h5, "radius"), get_arr(packing, "radius"))
+        self.position = first_array(get_arr(self.cmp_h5, "spheres/position"),
+                                    get_arr(self.dem_h5, "position"),
+                                    get_arr(self.fem_h5, "position"),
+                                    get_arr(packing, "position"))
+        lt = first(get(self.cmp_h5, "attrs", "layer_thickness"), get(self.cmp, "layer_thickness"))
+        if lt is None and self.radius is not None:
+            lt = 2 * float(np.mean(self.radius))
+        if lt is None:
+            lt = get(self.scene, "packing", "diameter")
+        self.layer = lt
+        self.caption_tail = f"Scene `{self.scene_file}`, commit {self.commit}."
+
+    def _load(self, name, datasets, wanted):
+        """Reads the named datasets of RUN_DIR/name into a dict; None if the file is absent
+        (recorded as missing when wanted). A file that exists but is unreadable is an error."""
+        p = os.path.join(self.path, name)
+        if not os.path.exists(p):
+            if wanted:
+                self.missing.append((name, "file not in the run directory"))
+            return None
+        out = {}
+        try:
+            with h5py.File(p, "r") as f:
+                for key, ds in datasets.items():
+                    if ds in f:
+                        out[key] = f[ds][...]
+                    elif wanted:
+                        self.missing.append((f"{name}:/{ds}", "dataset not in the file"))
+        except OSError as e:
+            raise ReportError(f"{p} is unreadable: {e}") from None
+        return out
+
+    def _load_compare(self):
+        p = os.path.join(self.path, "compare.h5")
+        if not os.path.exists(p):
+            self.missing.append(("compare.h5", "no field comparison in this run"))
+            return None
+        out = {"attrs": {}}
+        try:
+            with h5py.File(p, "r") as f:
+                for name in COMPARE_DATASETS:
+                    if name in f and isinstance(f[name], h5py.Dataset):
+                        out[name] = f[name][...]
+                for k, v in f.attrs.items():
+                    v = np.asarray(v)
+                    out["attrs"][k] = float(v.ravel()[0]) if v.size == 1 and v.dtype.kind in "fiu" \
+                        else v
+        except OSError as e:
+            raise ReportError(f"{p} is unreadable: {e}") from None
+        return out
+
+    def need(self, d, name, keys, what):
+        """The arrays d[k] for k in keys, or None (recording that `what` misses them)."""
+        if d is None:
+            return None
+        absent = [k for k in keys if k not in d]
+        if absent:
+            self.missing.append((what, f"{name} lacks " + ", ".join(f"/{k}" for k in absent)))
+            return None
+        return [d[k] for k in keys]
+
+
+def get_arr(d, key):
+    return None if d is None else d.get(key)
+
+
+def first_array(*arrs):
+    return next((a for a in arrs if a is not None), None)
+
+
+# ----------------------------------------------------------------------------------------------
+# Figure helpers
+
+def mid_slice(pos, layer, Ly):
+    """Mask of the spheres within half a layer of the y-plane, nearest Ly/2, that holds centres.
+    The tolerance keeps a lattice's neighbouring planes (exactly half a layer away) out."""
+    y0 = pos[np.argmin(np.abs(pos[:, 1] - Ly / 2)), 1]
+    return np.abs(pos[:, 1] - y0) < 0.5 * layer * (1 - 1e-6), y0
+
+
+def slice_radius(run, mask, pos, y0):
+    """Radius of each slice sphere's cross-section with the plane y = y0 (at least 40 % of it)."""
+    r = run.radius[mask] if run.radius is not None and len(run.radius) == len(pos) \
+        else np.full(mask.sum(), 0.5 * run.layer)
+    return np.sqrt(np.maximum(r ** 2 - (pos[mask, 1] - y0) ** 2, (0.4 * r) ** 2))
+
+
+def draw_spheres(ax, x, z, r, c, cmap, vmin, vmax):
+    coll = EllipseCollection(2 * r, 2 * r, np.zeros_like(r), units="xy",
+                             offsets=np.column_stack([x, z]), offset_transform=ax.transData,
+                             cmap=cmap, linewidths=0)
+    coll.set_array(np.asarray(c))
+    coll.set_clim(vmin, vmax)
+    ax.add_collection(coll)
+    return coll
+
+
+def frame_axes(ax, box, margin=0.1):
+    m = margin * max(box[0], box[2])
+    ax.set_xlim(-m, box[0] + m)
+    ax.set_ylim(-m, box[2] + m)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("z (m)")
+
+
+def box_outline(ax, box, **kw):
+    ax.add_patch(Rectangle((0, 0), box[0], box[2], fill=False, **kw))
+
+
+def save(fig, run, name):
+    """Saves atomically into RUN_DIR/name."""
+    path = os.path.join(run.path, name)
+    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".png", dir=run.path)
+    os.close(fd)
+    try:
+        fig.savefig(tmp, dpi=DPI, format="png")
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    finally:
         plt.close(fig)
-        lines += ["![Displacement profiles](profiles.png)", "",
-                  f"*Figure 1: lateral and axial displacement of every sphere, scaled by the imposed "
-                  f"strain, against the continuum's uniform field ({caption}).*", ""]
-    with open(os.path.join(run, "report.md"), "w") as f:
-        f.write("\n".join(lines) + "\n")
-    print(f"wrote {os.path.join(run, 'report.md')}")
+        if os.path.exists(tmp):
+            os.remove(tmp)
+    return name
+
+
+def nice(x):
+    """x rounded to 2 significant digits (for the magnification factor)."""
+    if x <= 0 or not math.isfinite(x):
+        return 1.0
+    e = math.floor(math.log10(x)) - 1
+    return round(x / 10 ** e) * 10 ** e
+
+
+# ----------------------------------------------------------------------------------------------
+# Figures. Each returns (file, alt, caption) or None after recording why it was skipped.
+
+def figure_deformed(run):
+    """Deformed mid-slice, DEM beside FEM (the paper's Figs. 7-8)."""
+    panels = []  # (title, displacement array over all spheres)
+    c = run.cmp_h5
+    if c is not None and "spheres/displacement_dem" in c and "spheres/position" in c:
+        pos = c["spheres/position"]
+        frame = "rigid motion fitted by the comparison removed from the DEM"
+        if run.dem_stable:
+            panels.append(("DEM", c["spheres/displacement_dem"]))
+        if "spheres/displacement_fem" in c:
+            panels.append(("FEM", c["spheres/displacement_fem"]))
+    else:
+        pos = run.position
+        frame = "raw displacements (no comparison: no rigid motion removed)"
+        if run.dem_h5 and "displacement" in run.dem_h5:
+            panels.append(("DEM", run.dem_h5["displacement"]))
+        if run.fem_h5 and "displacement" in run.fem_h5:
+            panels.append(("FEM", run.fem_h5["displacement"]))
+    if not panels or pos is None or run.layer is None:
+        run.missing.append(("deformed-shape figure", "no stable DEM or FEM displacement field"))
+        return None
+    box = run.box
+    umax = max(float(np.linalg.norm(u, axis=1).max()) for _, u in panels)
+    mag = nice(MAGNIFIED_FRACTION * box.max() / umax) if umax > 0 else 1.0
+    mask, y0 = mid_slice(pos, run.layer, box[1])
+    r = slice_radius(run, mask, pos, y0)
+    vmax = max(float(np.linalg.norm(u[mask], axis=1).max()) for _, u in panels) * 1e6
+    height = WIDTH_IN / len(panels) * 0.95 + 0.4
+    fig, axes = plt.subplots(1, len(panels), figsize=(WIDTH_IN, height), squeeze=False,
+                             layout="constrained")
+    for ax, (title, u) in zip(axes[0], panels):
+        us = u[mask]
+        coll = draw_spheres(ax, pos[mask, 0] + mag * us[:, 0], pos[mask, 2] + mag * us[:, 2], r,
+                            np.linalg.norm(us, axis=1) * 1e6, "viridis", 0, vmax)
+        box_outline(ax, box, ec="k", ls="--", lw=1)
+        frame_axes(ax, box)
+        ax.set_title(f"{title}, ×{mag:g}")
+    fig.colorbar(coll, ax=axes[0].tolist(), label="|u| (µm)", shrink=0.8)
+    name = save(fig, run, "deformed_shape.png")
+    what = " beside ".join(t for t, _ in panels)
+    return (name, "Deformed mid-slice",
+            f"Deformed shape of the mid-slice ({mask.sum()} spheres with |y − {y0:.4g} m| < half "
+            f"a layer, {run.layer:.3g} m), {what}: each sphere drawn at its centre + {mag:g} × its "
+            f"displacement (magnification chosen so the largest displacement is "
+            f"{100 * MAGNIFIED_FRACTION:.0f} % of the box), coloured by |u|; dashed: the "
+            f"undeformed box. {frame[0].upper() + frame[1:]}. {run.caption_tail}")
+
+
+def figure_poisson(run):
+    """Per-sphere ν on the mid-slice and the per-bond ν histogram (the paper's Figs. 9-10)."""
+    if not run.dem_stable:
+        return None
+    c = run.cmp_h5
+    if c is not None:
+        got = run.need(c, "compare.h5", ["spheres/position", "spheres/nu_dem", "spheres/has_nu",
+                                         "bonds/nu_dem", "bonds/inclined"],
+                       "Poisson-field figure")
+        if got is None:
+            return None
+        pos, nus, has, bnu, incl = got
+        bnu_fem = c.get("bonds/nu_fem")
+        source = "compare.h5"
+    elif run.dem_h5 and all(k in run.dem_h5 for k in DEM_NU_KEYS):
+        pos, nus, bnu, incl = (run.dem_h5[k] for k in DEM_NU_KEYS)
+        has = (nus != 0).astype(float)
+        bnu_fem = None
+        source = "dem.h5 (no comparison, so no FEM histogram)"
+    else:
+        run.missing.append(("Poisson-field figure", "no per-sphere ν (compare.h5 or dem.h5)"))
+        return None
+    if not (has == 1).any() and not (incl == 1).any():
+        run.missing.append(("Poisson-field figure", "no inclined bonds, so no Eq. 26 ν"))
+        return None
+    nu = run.nu
+    mask, y0 = mid_slice(pos, run.layer, run.box[1])
+    r = slice_radius(run, mask, pos, y0)
+    sel = has[mask] == 1
+    vals = nus[mask][sel]
+    spread = max(float(np.max(np.abs(vals - nu))) if vals.size else 0.0, 1e-6 * max(nu, 1e-3))
+    fig, ax = plt.subplots(1, 2, figsize=(WIDTH_IN, 0.5 * WIDTH_IN), layout="constrained",
+                           gridspec_kw={"width_ratios": [1.1, 1]})
+    if (~sel).any():
+        draw_spheres(ax[0], pos[mask, 0][~sel], pos[mask, 2][~sel], r[~sel],
+                     np.zeros((~sel).sum()), "Greys", 0, 4)
+    coll = draw_spheres(ax[0], pos[mask, 0][sel], pos[mask, 2][sel], r[sel], vals, "RdBu_r",
+                        nu - spread, nu + spread)
+    box_outline(ax[0], run.box, ec="k", lw=0.8)
+    frame_axes(ax[0], run.box, margin=0.03)
+    ax[0].set_title(f"sphere ν, mid-slice (input {nu:g})")
+    fig.colorbar(coll, ax=ax[0], label="ν", shrink=0.85)
+
+    b_dem = bnu[incl == 1]
+    b_fem = bnu_fem[incl == 1] if bnu_fem is not None else None
+    both = b_dem if b_fem is None else np.concatenate([b_dem, b_fem])
+    both = both[np.isfinite(both)]
+    lo, hi = np.percentile(both, [0.5, 99.5]) if both.size else (nu - 0.1, nu + 0.1)
+    lo, hi = min(lo, nu), max(hi, nu)
+    if hi - lo < 1e-9:
+        lo, hi = nu - 0.01, nu + 0.01
+    bins = np.linspace(lo, hi, 81)
+    if b_dem.size:
+        ax[1].hist(np.clip(b_dem, lo, hi), bins=bins, histtype="stepfilled", alpha=0.55,
+                   label=f"DEM (mean {np.nanmean(b_dem):.4f})")
+        if b_fem is not None:
+            ax[1].hist(np.clip(b_fem, lo, hi), bins=bins, histtype="step", lw=1.5, color="C1",
+                       label=f"FEM (mean {np.nanmean(b_fem):.4f})")
+        ax[1].set_yscale("log")
+    ax[1].axvline(nu, color="k", ls="--", lw=1, label=f"input ν = {nu:g}")
+    ax[1].set_xlabel("per-bond ν (Eq. 26)")
+    ax[1].set_ylabel("inclined bonds (log scale)")
+    ax[1].legend(fontsize=8, loc="upper left")
+    ax[1].set_title(f"{b_dem.size} inclined bonds", fontsize=9)
+    name = save(fig, run, "poisson_field.png")
+    clipped = np.mean((both < lo) | (both > hi)) if both.size else 0
+    return (name, "Poisson field",
+            f"Poisson field. Left: per-sphere ν (mean Eq. 26 ν of its inclined bonds) on the "
+            f"mid-slice (y = {y0:.4g} m), colour centred on the input ν = {nu:g}; grey: spheres "
+            f"without inclined bonds. Right: histogram of the per-bond ν of the inclined bonds, DEM"
+            f"{' against the FEM displacement field' if b_fem is not None else ''}, input ν "
+            f"dashed; range = 0.5–99.5 percentiles, the {100 * clipped:.2f} % outside are counted "
+            f"in the end bins. Source: {source}. {run.caption_tail}")
+
+
+def figure_field_errors(run):
+    """Relative displacement error and stress error on the mid-slice."""
+    if not run.dem_stable or run.cmp_h5 is None:
+        return None
+    got = run.need(run.cmp_h5, "compare.h5", ["spheres/position",
+                                              "spheres/displacement_error_relative",
+                                              "spheres/stress_error"], "field-error figure")
+    if got is None:
+        return None
+    pos, ue, se = got
+    mask, y0 = mid_slice(pos, run.layer, run.box[1])
+    r = slice_radius(run, mask, pos, y0)
+    fig, ax = plt.subplots(1, 2, figsize=(WIDTH_IN, 0.48 * WIDTH_IN), layout="constrained")
+    for a, v, title in [(ax[0], ue, "displacement error (% of max|u_FEM|)"),
+                        (ax[1], se, "stress error (% of RMS ‖σ_FEM‖)")]:
+        vs = 100 * v[mask]
+        vmax = float(np.nanmax(vs)) if vs.size and np.nanmax(vs) > 0 else 1.0
+        coll = draw_spheres(a, pos[mask, 0], pos[mask, 2], r, vs, "magma_r", 0, vmax)
+        box_outline(a, run.box, ec="k", lw=0.8)
+        frame_axes(a, run.box, margin=0.03)
+        a.set_title(title, fontsize=9)
+        fig.colorbar(coll, ax=a, label="%", shrink=0.85)
+    name = save(fig, run, "field_errors.png")
+    return (name, "Field errors",
+            f"Field errors of the DEM against the FEM at the sphere centres of the mid-slice "
+            f"(y = {y0:.4g} m): left, displacement error (rigid motion removed) relative to the "
+            f"largest FEM displacement; right, Frobenius norm of the stress difference relative to "
+            f"the RMS FEM stress norm. {run.caption_tail}")
+
+
+def figure_boundary_profiles(run):
+    """DEM/FEM ratios against the platen distance, errors against the side distance."""
+    if not run.dem_stable or run.cmp_h5 is None:
+        return None
+    c = run.cmp_h5
+    pl = run.need(c, "compare.h5", [f"profiles/platen/{k}" for k in
+                                    ("distance", "strain_zz_ratio", "stress_zz_ratio")],
+                  "boundary-profile figure")
+    sd = run.need(c, "compare.h5", [f"profiles/side/{k}" for k in
+                                    ("distance", "strain_error", "stress_error",
+                                     "displacement_error")], "boundary-profile figure")
+    if pl is None or sd is None:
+        return None
+    lt = run.layer
+    layers = first(c["attrs"].get("interior_layers"), get(run.cmp, "interior_layers"))
+
+    def counted(group, arrays):
+        n = c.get(f"profiles/{group}/count")
+        if n is None:
+            return arrays
+        return [np.where(n > 0, a, np.nan) for a in arrays]
+
+    fig, ax = plt.subplots(1, 2, figsize=(WIDTH_IN, 0.42 * WIDTH_IN), layout="constrained")
+    d, ezz, szz = counted("platen", pl)
+    ax[0].axhline(1, color="k", lw=0.8)
+    ax[0].plot(d / lt, ezz, "o-", ms=3, label="strain ε_zz DEM/FEM")
+    ax[0].plot(d / lt, szz, "s-", ms=3, label="stress σ_zz DEM/FEM")
+    ax[0].set_xlabel("distance from the nearer platen (layers)")
+    ax[0].set_ylabel("DEM / FEM (1 = exact)")
+    ax[0].set_title("towards the platens", fontsize=9)
+    d, ee, se, ue = counted("side", sd)
+    ax[1].plot(d / lt, 100 * ee, "o-", ms=3, label="strain error")
+    ax[1].plot(d / lt, 100 * se, "s-", ms=3, label="stress error")
+    ax[1].plot(d / lt, 100 * ue, "^-", ms=3, label="displacement error")
+    ax[1].set_xlabel("distance from the nearest side face (layers)")
+    ax[1].set_ylabel("error (%)")
+    ax[1].set_ylim(bottom=0)
+    ax[1].set_title("towards the side faces", fontsize=9)
+    for a in ax:
+        if layers is not None:
+            a.axvline(layers, color="grey", ls=":", lw=1, label=f"interior: ≥ {layers:g} layers")
+        a.legend(fontsize=8)
+        a.grid(alpha=0.3)
+    name = save(fig, run, "boundary_profiles.png")
+    return (name, "Boundary profiles",
+            f"Boundary profiles, binned by distance in layer thicknesses ({lt:.3g} m, the mean "
+            f"sphere diameter). Left: mean DEM ε_zz and σ_zz over the FEM's against the distance "
+            f"from the nearer platen. Right: RMS strain, stress and displacement errors against "
+            f"the distance from the nearest side face; the dotted line is where the interior "
+            f"begins. {run.caption_tail}")
+
+
+def figure_packing(run):
+    """Fallback when no field can be drawn: the undeformed mid-slice of the packing."""
+    pos = run.position
+    if pos is None or run.layer is None:
+        return None
+    mask, y0 = mid_slice(pos, run.layer, run.box[1])
+    r = slice_radius(run, mask, pos, y0)
+    fig, ax = plt.subplots(figsize=(0.6 * WIDTH_IN, 0.6 * WIDTH_IN), layout="constrained")
+    draw_spheres(ax, pos[mask, 0], pos[mask, 2], r, np.full(mask.sum(), 0.5), "Greys", 0, 1)
+    box_outline(ax, run.box, ec="k", lw=0.8)
+    frame_axes(ax, run.box, margin=0.03)
+    ax.set_title("undeformed mid-slice (no displacement field)", fontsize=9)
+    name = save(fig, run, "packing_slice.png")
+    return (name, "Undeformed mid-slice",
+            f"The packing's undeformed mid-slice ({mask.sum()} spheres within half a layer, "
+            f"{run.layer:.3g} m, of y = {y0:.4g} m), drawn because no displacement field is "
+            f"available. {run.caption_tail}")
+
+
+def figure_displacement_profiles(run):
+    """Lateral and axial displacement of every sphere against the continuum's uniform field."""
+    if not run.dem_stable or not run.dem_h5 or "displacement" not in run.dem_h5:
+        return None
+    x, u = run.dem_h5["position"], run.dem_h5["displacement"]
+    L, nu = run.box, run.nu
+    strain = first(get(run.dem, "strain"), get(run.scene, "load", "strain"), 1e-4)
+    fem_u = get_arr(run.fem_h5, "displacement")
+    fem_x = get_arr(run.fem_h5, "position")
+    fig, ax = plt.subplots(1, 2, figsize=(WIDTH_IN, 0.42 * WIDTH_IN), layout="constrained")
+    for k, (a, j) in enumerate([(ax[0], 0), (ax[1], 2)]):
+        a.plot(x[:, j] - (L[j] / 2 if j == 0 else 0), (u[:, j] - u[:, j].mean()) / strain, ".",
+               ms=2, rasterized=True, label="DEM spheres")
+        if fem_u is not None and fem_x is not None:
+            a.plot(fem_x[:, j] - (L[j] / 2 if j == 0 else 0),
+                   (fem_u[:, j] - fem_u[:, j].mean()) / strain, ".", ms=1, color="C1",
+                   rasterized=True, label="FEM at the centres")
+    xx = np.linspace(-L[0] / 2, L[0] / 2, 2)
+    ax[0].plot(xx, nu * xx, "k-", label=f"continuum ν = {nu:g}")
+    ax[0].set_xlabel("x − Lx/2 (m)")
+    ax[0].set_ylabel("u_x / ε (m)")
+    zz = np.linspace(0, L[2], 2)
+    ax[1].plot(zz, -(zz - L[2] / 2), "k-", label="continuum")
+    ax[1].set_xlabel("z (m)")
+    ax[1].set_ylabel("u_z / ε (m)")
+    for a in ax:
+        a.legend(fontsize=8, markerscale=4)
+        a.grid(alpha=0.3)
+    name = save(fig, run, "profiles.png")
+    return (name, "Displacement profiles",
+            f"Lateral (u_x against x) and axial (u_z against z) displacement of every sphere, "
+            f"scaled by the imposed strain ε = {strain:g}, each field's mean translation removed, "
+            f"against the continuum's uniform field. {run.caption_tail}")
+
+
+# ----------------------------------------------------------------------------------------------
+# Sections
+
+def section_header(doc, run):
+    sc, dem, fem = run.scene, run.dem or {}, run.fem
+    name = sc.get("name") or os.path.basename(os.path.normpath(run.path))
+    doc.heading(1, f"UCS verification: {name}")
+    if sc.get("description"):
+        doc.para(sc["description"])
+    if run.dem and not run.dem_stable:
+        doc.warning(f"The DEM run became unstable at step {dem.get('unstable_step', '?')}"
+                    f" ({dem.get('instability', 'no reason recorded')}): no DEM measurement or "
+                    f"DEM field is reported.")
+    pk = sc.get("packing", {})
+    load = sc.get("load", {})
+    rows = [("scene file", f"`{run.scene_file}` (commit {run.commit})"),
+            ("input material", f"E = {val(run.E, 'Pa')}, ν = {val(run.nu)}"
+             + (f", ρ = {val(sc['material']['density'], 'kg/m³')}"
+                if is_num(sc["material"].get("density")) else "")),
+            ("specimen", " × ".join(val(v) for v in run.box) + " m"),
+            ("packing", f"{pk.get('kind', '—')}"
+             + (f", diameter {val(pk['diameter'], 'm')}" if is_num(pk.get("diameter")) else "")),
+            ("load", f"{load.get('kind', '—')}, {load.get('platens', '—')} platens, strain "
+             f"{val(load.get('strain'))}")]
+    if run.dem:
+        terms = ", ".join(f"{t} term {'on' if dem[k] else 'off'}"
+                          for k, t in [("poisson_term", "Poisson"), ("shear_term", "shear")]
+                          if k in dem)
+        rows += [("DEM law", f"{dem.get('law', '—')}" + (f" ({terms})" if terms else "")),
+                 ("area model", str(dem.get("area_model", "—"))),
+                 ("solver", f"{dem.get('solver', '—')}, {dem.get('steps', '—')} steps"
+                  + (", converged" if dem.get("converged") else
+                     (", not converged" if "converged" in dem else ""))),
+                 ("spheres / bonds", f"{dem.get('spheres', '—')} / {dem.get('bonds', '—')}"
+                  + (f" (coordination {dem['coordination']:.2f})"
+                     if is_num(dem.get("coordination")) else "")),
+                 ("DEM wall time", val(dem.get("wall_seconds"), "s"))]
+    else:
+        rows.append(("DEM", "not run"))
+    if fem:
+        rows += [("FEM", f"Q{fem.get('degree', '?')}, {fem.get('dofs', '—')} DoFs, "
+                         f"{fem.get('cells', '—')} cells, {fem.get('refinements', '—')} "
+                         f"refinements, {fem.get('mpi_ranks', '—')} rank(s)"),
+                 ("FEM wall time", val(fem.get("wall_seconds"), "s"))]
+    else:
+        rows.append(("FEM", "not run (`fem` absent from summary.json)"))
+    doc.table(("run", ""), rows, numeric_from=99)
+
+
+def section_macro(doc, run):
+    doc.heading(2, "Macroscopic errors")
+    dem, fem, cmp = run.dem or {}, run.fem, run.cmp or {}
+    if not run.dem:
+        doc.note("No DEM in this run.")
+    elif not run.dem_stable:
+        doc.note("The DEM is unstable: its columns are empty.")
+    ok = run.dem_stable
+    fem_E = get(fem, "E_macro")
+    fem_nu = get(fem, "nu")
+
+    def row(label, dkey, fem_value, fem_err, cmp_key, unit):
+        d = dem.get(dkey) if ok else None
+        d_in = first(dem.get(dkey + "_error"), cmp.get(cmp_key + "_error_vs_input"),
+                     rel(d, run.E if dkey.startswith("E") else run.nu)) if ok else None
+        d_fem = first(cmp.get(cmp_key + "_error_vs_fem"), rel(d, fem_value)) if ok else None
+        return (label, val(d, unit, True), pct(d_in), val(fem_value, unit, True), pct(fem_err),
+                pct(d_fem))
+
+    rows = [row("E_macro (Eq. 25)", "E_macro", fem_E,
+                first(get(fem, "E_error"), rel(fem_E, run.E)), "E", "Pa")]
+    for key, label in NU_MEASURES:
+        fv = first(get(fem, key), fem_nu)
+        fe = first(get(fem, key + "_error"), rel(fv, run.nu)) if is_num(get(fem, key)) \
+            else first(get(fem, "nu_error"), rel(fv, run.nu))
+        rows.append(row(label, key, fv, fe, key, ""))
+    fei = first(get(fem, "E_interior"), fem_E)
+    rows.append(row("E interior (platen stress / interior strain)", "E_interior", fei,
+                    first(get(fem, "E_interior_error"), rel(fei, run.E)), "E_interior", "Pa"))
+    doc.table(("quantity", "DEM", "DEM error vs input", "FEM", "FEM error vs input",
+               "DEM vs FEM"), rows)
+    doc.para(f"Errors are relative: value / reference − 1, against the input E = {val(run.E, 'Pa')}"
+             f" and ν = {val(run.nu)}, or against the FEM. "
+             + ("The FEM gives one ν (the continuum's); each DEM measure is compared with it. "
+                if fem else "No FEM in this run: the FEM columns are empty.")
+             + ("The FEM's E interior is its E_macro (homogeneous field)."
+                if fem and not is_num(get(fem, "E_interior")) else ""))
+    if isinstance(run.areas, dict) and run.areas:
+        doc.heading(3, "Exact power-diagram areas")
+        arows = []
+        for k, v in run.areas.items():
+            if isinstance(v, bool):
+                arows.append((k, "yes" if v else "no"))
+            elif is_num(v):
+                arows.append((k, str(v) if isinstance(v, int) else val(v)))
+        doc.table(("key (summary `areas`)", "value"), arows)
+
+
+def section_compare(doc, run):
+    doc.heading(2, "Field comparison")
+    c = run.cmp
+    if not run.dem_stable:
+        doc.note("No field comparison: the DEM has no stable field.")
+        return
+    if not c:
+        doc.note("No field comparison: summary.json has no `compare` object"
+                 + ("" if run.cmp_h5 is not None else " and there is no compare.h5")
+                 + " (the comparison stage did not run; it needs the FEM).")
+        return
+    if run.cmp_h5 is None:
+        doc.note("compare.h5 is missing: the field figures are not drawn.")
+    layers, lt = c.get("interior_layers"), first(c.get("layer_thickness"), run.layer)
+    doc.para(f"DEM against FEM at the sphere centres. Interior = spheres at least "
+             f"{val(layers)} layers ({val(lt, 'm')} each) from every face: "
+             f"{c.get('interior_spheres', '—')} spheres. Displacement errors are relative to the "
+             f"FEM's (L2: ‖u_DEM − u_FEM‖ / ‖u_FEM‖; max: largest |u_DEM − u_FEM| / max|u_FEM|); "
+             f"strain and stress errors are the RMS over spheres of the Frobenius norm of the "
+             f"difference over the RMS of the FEM's norm.")
+    rows = [("displacement, L2", pct(c.get("displacement_error_l2")),
+             pct(c.get("displacement_error_l2_interior"))),
+            ("displacement, max", pct(c.get("displacement_error_max")),
+             pct(c.get("displacement_error_max_interior"))),
+            ("strain, L2", pct(c.get("strain_error_l2")), pct(c.get("strain_error_l2_interior"))),
+            ("stress, L2", pct(c.get("stress_error_l2")), pct(c.get("stress_error_l2_interior"))),
+            ("mean σ_zz, DEM vs FEM", pct(c.get("stress_zz_mean_error")), "")]
+    doc.table(("field error", "whole specimen", "interior"), rows)
+    doc.table(("rigid motion removed from the DEM", "value"),
+              [("translation", vec(c.get("rigid_translation"), "m")),
+               ("rotation", vec(c.get("rigid_rotation"), "rad"))])
+    nrows = [("mean", val(c.get("nu_field_mean"))),
+             ("standard deviation", val(c.get("nu_field_std"))),
+             ("5th percentile", val(c.get("nu_field_p05"))),
+             ("95th percentile", val(c.get("nu_field_p95"))),
+             ("FEM mean", val(c.get("nu_field_fem_mean"))),
+             ("RMS error vs FEM", val(c.get("nu_field_error_rms"))),
+             ("mean vs input", pct(rel(c.get("nu_field_mean"), run.nu)))]
+    doc.table((f"Poisson field (per-sphere ν, input {val(run.nu)})", "value"), nrows)
+
+
+def section_figures(doc, run):
+    doc.heading(2, "Figures")
+    made = []
+    for fn in (figure_deformed, figure_poisson, figure_field_errors, figure_boundary_profiles,
+               figure_displacement_profiles):
+        fig = fn(run)
+        if fig is not None:
+            doc.figure(*fig)
+            made.append(fig[0])
+    if not made:
+        fig = figure_packing(run)
+        if fig is not None:
+            doc.figure(*fig)
+            made.append(fig[0])
+        else:
+            doc.note("No figure could be drawn for this run.")
+    if run.dem and not run.dem_stable:
+        doc.note("The DEM figures are skipped: the DEM is unstable.")
+    for name in FIGURE_FILES:  # a figure from an earlier report that no longer applies
+        p = os.path.join(run.path, name)
+        if name not in made and os.path.exists(p):
+            os.remove(p)
+    return made
+
+
+def section_missing(doc, run):
+    items = list(dict.fromkeys(run.missing))
+    if not run.fem:
+        items.insert(0, ("FEM", "`fem` absent from summary.json"))
+    if run.dem_stable and not run.cmp:
+        items.insert(0, ("field comparison", "`compare` absent from summary.json"))
+    if run.dem and not run.dem_stable:
+        items.insert(0, ("DEM measurements and fields", "the DEM became unstable at step "
+                         f"{run.dem.get('unstable_step', '?')}"))
+    if not run.dem:
+        items.insert(0, ("DEM", "`dem` absent from summary.json"))
+    if not items:
+        return
+    doc.heading(2, "Not available in this run")
+    doc.table(("what", "why"), items, numeric_from=99)
+
+
+def section_reproduce(doc, run):
+    doc.heading(2, "How to reproduce")
+    rd = os.path.normpath(run.path)
+    doc.code(f"build/demfem run {run.scene_file} --out {rd}\nbuild/demfem report {rd}")
+    doc.para(f"Commit {run.commit}"
+             + (f", {run.prov['compiler']}" if run.prov.get("compiler") else "")
+             + (f", {run.prov['threads']} thread(s)" if run.prov.get("threads") else "")
+             + (f", seed {run.prov['seed']}" if "seed" in run.prov else "")
+             + f". This report: `/usr/bin/python3 reports/make_report.py {rd}`.")
+
+
+# ----------------------------------------------------------------------------------------------
+
+def write_atomic(path, text):
+    d = os.path.dirname(path) or "."
+    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=os.path.splitext(path)[1], dir=d)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise
+
+
+def main(argv):
+    if len(argv) != 2:
+        raise ReportError("usage: make_report.py RUN_DIR")
+    run = Run(argv[1])
+    doc = Document()
+    section_header(doc, run)
+    section_macro(doc, run)
+    section_compare(doc, run)
+    section_figures(doc, run)
+    section_missing(doc, run)
+    section_reproduce(doc, run)
+    md, htm = os.path.join(run.path, "report.md"), os.path.join(run.path, "report.html")
+    try:
+        write_atomic(md, doc.markdown())
+        write_atomic(htm, doc.html(f"UCS verification: {run.scene.get('name', '')}"))
+    except OSError as e:
+        raise ReportError(f"cannot write the report in {run.path}: {e}") from None
+    print(f"wrote {htm} and {md} ({doc.figures} figures)")
 
 
 if __name__ == "__main__":
-    main(sys.argv[1])
+    try:
+        main(sys.argv)
+    except ReportError as e:
+        print(f"make_report: error: {e}", file=sys.stderr)
+        sys.exit(1)

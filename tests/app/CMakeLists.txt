@@ -14,7 +14,12 @@ if(TARGET demfem_fem)
            COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_compare.py ${DEMFEM_EXE}
                    ${CMAKE_CURRENT_SOURCE_DIR}/small_staggered_fem.json
                    ${CMAKE_CURRENT_BINARY_DIR}/compare)
-  set_tests_properties(app.compare_stage PROPERTIES TIMEOUT 120)
+  add_test(NAME app.report_renders_in_chromium
+           COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_report.py ${DEMFEM_EXE}
+                   ${PROJECT_SOURCE_DIR}/scripts/check-report-browser
+                   ${CMAKE_CURRENT_SOURCE_DIR}/small_staggered_fem.json
+                   ${CMAKE_CURRENT_SOURCE_DIR}/unstable_nu05.json ${CMAKE_CURRENT_BINARY_DIR}/report)
+  set_tests_properties(app.compare_stage app.report_renders_in_chromium PROPERTIES TIMEOUT 180)
 endif()
 add_test(NAME app.unstable_is_reported
          COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_unstable.py ${DEMFEM_EXE}
