@@ -168,9 +168,12 @@ int compare_run(const std::string& run_dir) {
 
 // `demfem report RUN_DIR`: report.md + report.html with matplotlib figures, written by
 // reports/make_report.py through Debian's /usr/bin/python3 (the one with numpy and matplotlib).
+// A sweep directory (sweep.json) gets reports/sweep_report.py instead.
 int report_run(const std::string& run_dir) {
-  read_summary(run_dir);
-  const std::string script = std::string(DEMFEM_SOURCE_DIR) + "/reports/make_report.py";
+  const bool sweep = fs::exists(run_dir + "/sweep.json");
+  if (!sweep) read_summary(run_dir);
+  const std::string script = std::string(DEMFEM_SOURCE_DIR) +
+                             (sweep ? "/reports/sweep_report.py" : "/reports/make_report.py");
   if (!fs::exists(script)) throw FileError(script + " does not exist (source tree moved?)");
   const pid_t pid = ::fork();
   if (pid < 0) throw std::runtime_error(std::string("fork: ") + std::strerror(errno));
@@ -389,7 +392,8 @@ int main(int argc, char** argv) {
   auto* compare_cmd =
       app.add_subcommand("compare", "DEM against FEM at the sphere centres of a finished run");
   compare_cmd->add_option("run_dir", run_dir, "run directory (with dem.h5, fem.h5)")->required();
-  auto* report_cmd = app.add_subcommand("report", "write report.html and report.md of a run");
+  auto* report_cmd = app.add_subcommand(
+      "report", "write report.html + report.md of a run (sweep.html of a sweep)");
   report_cmd->add_option("run_dir", run_dir, "run directory")->required();
 
   auto* validate = app.add_subcommand("validate", "check a scene file and exit");

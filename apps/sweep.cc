@@ -1,5 +1,6 @@
 #include "apps/sweep.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -121,6 +122,7 @@ Sweep read_sweep(const std::string& path) {
     }
   }
   std::vector<json> listed{json::object()};
+  std::vector<std::string> case_keys;
   if (file.contains("cases")) {
     if (!file["cases"].is_array() || file["cases"].empty())
       throw InputError("cases", "must be a non-empty array of {key: value} objects");
@@ -130,11 +132,16 @@ Sweep read_sweep(const std::string& path) {
       if (!c.is_object())
         throw InputError("cases[" + std::to_string(k) + "]", "must be an object, got " + c.dump());
       for (const auto& [key, value] : c.items())
-        if (std::find(sweep.varied.begin(), sweep.varied.end(), key) == sweep.varied.end())
-          sweep.varied.push_back(key);
+        if (std::find(case_keys.begin(), case_keys.end(), key) == case_keys.end())
+          case_keys.push_back(key);
       listed.push_back(c);
     }
   }
+  // The listed cases vary slowest: their keys come first.
+  for (const std::string& key : sweep.varied)
+    if (std::find(case_keys.begin(), case_keys.end(), key) == case_keys.end())
+      case_keys.push_back(key);
+  sweep.varied = case_keys;
   if (grid.size() * listed.size() > 10000)
     throw InputError("vary", "expands into " + std::to_string(grid.size() * listed.size()) +
                                  " cases (at most 10000)");
