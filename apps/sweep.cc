@@ -191,6 +191,7 @@ json sweep_row(const SweepCase& c, const json& summary, double seconds) {
     for (const auto& [key, value] : summary[section].items())
       if (value.is_primitive()) row[std::string(section) + "." + key] = value;
   }
+  row["label"] = c.scene.value("description", std::string());  // the case's own overrides
   row["case_seconds"] = seconds;
   return row;
 }

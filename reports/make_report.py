@@ -18,13 +18,10 @@ The HTML is self-contained (inline CSS, no external resources) apart from the PN
 references by relative path. report.md and report.html are written atomically.
 Exit status 1 with one line `make_report: error: ...` if RUN_DIR or summary.json is unusable.
 """
-import html
 import json
 import math
 import os
-import re
 import sys
-import tempfile
 
 import h5py
 import matplotlib
@@ -34,9 +31,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import EllipseCollection  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
+from report_html import (WIDTH_IN, Document, is_num, pct, save_png, val,  # noqa: E402
+                         write_atomic)
 
-DPI = 110
-WIDTH_IN = 900 / DPI  # figures ~900 px wide
 MAGNIFIED_FRACTION = 0.08  # max displacement drawn as this fraction of the box
 FIGURE_FILES = ("deformed_shape.png", "poisson_field.png", "field_errors.png",
                 "boundary_profiles.png", "profiles.png", "packing_slice.png")
@@ -54,34 +51,6 @@ COMPARE_DATASETS = (
        for k in ("distance", "count", "strain_zz_ratio", "stress_zz_ratio", "strain_error",
                  "stress_error", "displacement_error")])
 DEM_NU_KEYS = ("position", "nu", "bond_nu", "inclined")  # dem.h5 fallback for the ν figure
-NUM_CLASS = ' class="num"'
-
-IMAGE_CHECK_SCRIPT = """<script>
-window.addEventListener('load', function () {
-  var imgs = Array.prototype.slice.call(document.images);
-  var ok = imgs.length > 0 && imgs.every(function (i) { return i.complete && i.naturalWidth > 0; });
-  document.body.setAttribute('data-images', imgs.length);
-  document.body.setAttribute('data-images-ok', ok ? 'true' : 'false');
-});
-</script>"""
-
-CSS = """
-body { font-family: "DejaVu Sans", Helvetica, Arial, sans-serif; max-width: 960px;
-       margin: 1.5em auto; padding: 0 1em; color: #222; line-height: 1.45; }
-h1 { font-size: 1.6em; border-bottom: 2px solid #ccc; padding-bottom: .2em; }
-h2 { font-size: 1.25em; margin-top: 1.8em; border-bottom: 1px solid #ddd; }
-table { border-collapse: collapse; margin: .8em 0; font-size: .92em; }
-th, td { border: 1px solid #ccc; padding: .25em .6em; text-align: left; }
-th { background: #f0f0f0; }
-td.num { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
-code, pre { font-family: "DejaVu Sans Mono", monospace; font-size: .9em; background: #f5f5f5; }
-pre { padding: .6em; overflow-x: auto; }
-figure { margin: 1.2em 0; }
-figure img { max-width: 100%; height: auto; border: 1px solid #eee; }
-figcaption { font-size: .9em; color: #444; font-style: italic; }
-.warning { border: 2px solid #c00; background: #fee; padding: .6em 1em; font-weight: bold; }
-.note { border-left: 4px solid #999; background: #f7f7f7; padding: .3em .8em; }
-"""
 
 
 class ReportError(Exception):
@@ -89,23 +58,7 @@ class ReportError(Exception):
 
 
 # ----------------------------------------------------------------------------------------------
-# Number formatting
-
-def is_num(x):
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
-
-
-def pct(x):
-    """Signed percentage with 2 decimals; None/NaN -> '—'."""
-    return f"{100 * x:+.2f} %" if is_num(x) else "—"
-
-
-def val(x, unit="", fixed=False):
-    """Value with 5 significant digits (fixed: trailing zeros kept); None/NaN -> '—'."""
-    if not is_num(x):
-        return "—"
-    return (f"{x:#.5g}" if fixed else f"{x:.5g}") + (f" {unit}" if unit else "")
-
+# Number formatting (is_num, pct, val: report_html.py)
 
 def vec(v, unit=""):
     if not isinstance(v, (list, tuple)) or not v:
@@ -129,103 +82,6 @@ def get(d, *keys):
             return None
         d = d[k]
     return d
-
-
-# ----------------------------------------------------------------------------------------------
-# Document model, rendered both as Markdown and as HTML. Inline text uses **bold** and `code`.
-
-class Document:
-    def __init__(self):
-        self.blocks = []
-        self.figures = 0
-
-    def heading(self, level, text):
-        self.blocks.append(("heading", level, text))
-
-    def para(self, text):
-        self.blocks.append(("para", text))
-
-    def warning(self, text):
-        self.blocks.append(("warning", text))
-
-    def note(self, text):
-        self.blocks.append(("note", text))
-
-    def code(self, text):
-        self.blocks.append(("code", text))
-
-    def table(self, header, rows, numeric_from=1):
-        """numeric_from: index of the first right-aligned column."""
-        self.blocks.append(("table", header, rows, numeric_from))
-
-    def figure(self, file, alt, caption):
-        self.figures += 1
-        self.blocks.append(("figure", file, alt, f"Figure {self.figures}: {caption}"))
-
-    # -- Markdown
-    def markdown(self):
-        out = []
-        for b in self.blocks:
-            kind = b[0]
-            if kind == "heading":
-                out += ["#" * b[1] + " " + b[2], ""]
-            elif kind == "para":
-                out += [b[1], ""]
-            elif kind == "warning":
-                out += [f"> **⚠ {b[1]}**", ""]
-            elif kind == "note":
-                out += [f"> {b[1]}", ""]
-            elif kind == "code":
-                out += ["```", b[1], "```", ""]
-            elif kind == "table":
-                header, rows = b[1], b[2]
-                cell = lambda c: str(c).replace("|", "\\|")  # noqa: E731
-                out.append("| " + " | ".join(cell(c) for c in header) + " |")
-                out.append("|" + "---|" * len(header))
-                out += ["| " + " | ".join(cell(c) for c in r) + " |" for r in rows]
-                out.append("")
-            elif kind == "figure":
-                out += [f"![{b[2]}]({b[1]})", "", f"*{b[3]}*", ""]
-        return "\n".join(out).rstrip() + "\n"
-
-    # -- HTML
-    @staticmethod
-    def inline(text):
-        t = html.escape(text, quote=False)
-        t = re.sub(r"`([^`]+)`", r"<code>\1</code>", t)
-        return re.sub(r"\*\*(.+?)\*\*", r"<strong>\1</strong>", t)
-
-    def html(self, title):
-        h = ["<!DOCTYPE html>", '<html lang="en">', "<head>", '<meta charset="utf-8">',
-             f"<title>{html.escape(title)}</title>", f"<style>{CSS}</style>",
-             IMAGE_CHECK_SCRIPT, "</head>", "<body>"]
-        for b in self.blocks:
-            kind = b[0]
-            if kind == "heading":
-                h.append(f"<h{b[1]}>{self.inline(b[2])}</h{b[1]}>")
-            elif kind == "para":
-                h.append(f"<p>{self.inline(b[1])}</p>")
-            elif kind == "warning":
-                h.append(f'<div class="warning">⚠ {self.inline(b[1])}</div>')
-            elif kind == "note":
-                h.append(f'<p class="note">{self.inline(b[1])}</p>')
-            elif kind == "code":
-                h.append(f"<pre><code>{html.escape(b[1])}</code></pre>")
-            elif kind == "table":
-                header, rows, nf = b[1], b[2], b[3]
-                h.append("<table>")
-                h.append("<tr>" + "".join(f"<th>{self.inline(str(c))}</th>" for c in header)
-                         + "</tr>")
-                for r in rows:
-                    cells = [f"<td{NUM_CLASS if i >= nf else ''}>{self.inline(str(c))}</td>"
-                             for i, c in enumerate(r)]
-                    h.append("<tr>" + "".join(cells) + "</tr>")
-                h.append("</table>")
-            elif kind == "figure":
-                h.append(f'<figure><img src="{html.escape(b[1])}" alt="{html.escape(b[2])}">'
-                         f"<figcaption>{self.inline(b[3])}</figcaption></figure>")
-        h += ["</body>", "</html>"]
-        return "\n".join(h) + "\n"
 
 
 # ----------------------------------------------------------------------------------------------
@@ -389,18 +245,7 @@ def box_outline(ax, box, **kw):
 
 def save(fig, run, name):
     """Saves atomically into RUN_DIR/name."""
-    path = os.path.join(run.path, name)
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".png", dir=run.path)
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=DPI, format="png")
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    finally:
-        plt.close(fig)
-        if os.path.exists(tmp):
-            os.remove(tmp)
-    return name
+    return save_png(fig, run.path, name)
 
 
 def nice(x):
@@ -865,20 +710,6 @@ def section_reproduce(doc, run):
 
 
 # ----------------------------------------------------------------------------------------------
-
-def write_atomic(path, text):
-    d = os.path.dirname(path) or "."
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=os.path.splitext(path)[1], dir=d)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
-
 
 def main(argv):
     if len(argv) != 2:
