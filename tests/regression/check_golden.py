@@ -6,7 +6,8 @@ printing the old value, the new one and the tolerance.
   check_golden.py DEMFEM [--update]
 
 --update rewrites golden.json from fresh runs, with the default tolerances below; do it only for
-a change that is meant to move the numbers, and say why in the commit.
+a change that is meant to move the numbers, and say why in the commit. --add-missing adds the
+figures of new scenes and new keys and leaves every stored value as it is.
 """
 import json
 import os
@@ -26,6 +27,11 @@ TOLERANCES = {
     "dem.E_interior_error": 1e-6, "dem.nu_interior": 1e-6, "dem.spheres": 0, "dem.bonds": 0,
     "dem.steps": 40, "dem.static_iterations": 3,
     "fem.E_macro": 1e-6 * 1e9, "fem.nu": 1e-6, "fem.dofs": 0, "fem.refinements": 0,
+    # the comparison stage (DEM against FEM at the sphere centres), relative errors
+    "compare.displacement_error_l2": 1e-6, "compare.displacement_error_l2_interior": 1e-6,
+    "compare.strain_error_l2": 1e-6, "compare.stress_error_l2": 1e-6,
+    "compare.nu_field_mean": 1e-6, "compare.nu_field_error_rms": 1e-6,
+    "compare.E_error_vs_fem": 1e-6,
 }
 
 
@@ -50,6 +56,7 @@ def run(exe, scene, tmp):
 def main():
     exe = sys.argv[1]
     update = "--update" in sys.argv[2:]
+    add_missing = "--add-missing" in sys.argv[2:]
     scenes = sorted(os.path.join(HERE, "scenes", f) for f in os.listdir(os.path.join(HERE, "scenes"))
                     if f.endswith(".json"))
     golden = {} if update else json.load(open(GOLDEN))["scenes"]
@@ -61,8 +68,12 @@ def main():
             fresh[name] = {k: {"value": v, "tolerance": TOLERANCES[k]} for k, v in now.items()}
             if update:
                 continue
+            if add_missing:
+                for key, entry in fresh[name].items():
+                    golden.setdefault(name, {}).setdefault(key, entry)
+                continue
             if name not in golden:
-                print(f"FAIL {name}: not in golden.json (run with --update on purpose)")
+                print(f"FAIL {name}: not in golden.json (run with --add-missing on purpose)")
                 failures += 1
                 continue
             for key, ref in golden[name].items():
@@ -73,10 +84,11 @@ def main():
                     failures += 1
                 print(f"{'ok  ' if ok else 'FAIL'} {name} {key}: golden {ref['value']!r}, "
                       f"now {new!r}, tolerance {ref['tolerance']!r}")
-    if update:
+    if update or add_missing:
         json.dump({"about": "tests/regression/check_golden.py --update; tolerances are absolute",
-                   "scenes": fresh}, open(GOLDEN, "w"), indent=1)
-        print(f"wrote {GOLDEN}: {sum(len(v) for v in fresh.values())} figures")
+                   "scenes": fresh if update else golden}, open(GOLDEN, "w"), indent=1)
+        stored = fresh if update else golden
+        print(f"wrote {GOLDEN}: {sum(len(v) for v in stored.values())} figures")
         return 0
     print(f"{checked - failures} of {checked} figures within tolerance, {failures} failed")
     return 1 if failures else 0
