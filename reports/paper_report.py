@@ -19,7 +19,8 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from report_html import Document, is_num, pct, write_atomic  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-SWEEPS = ["stability_nu", "stability_gain", "stability_dt", "speed_accuracy", "fem_convergence"]
+SWEEPS = ["stability_nu", "stability_gain", "stability_dt", "speed_accuracy", "fem_convergence",
+          "fem_locking"]
 
 
 def fail(message):
@@ -150,6 +151,24 @@ def fem_section(doc, sweep):
              f"E_macro = {E_ref:.6g} Pa.")
     doc.table(["element", "mesh", "DoFs (octant)", "|E − E_ref| / E_ref", "wall s"], table,
               numeric_from=2)
+
+
+def locking_section(doc, sweep):
+    """Q1 and Q2 at equal DoFs against the adaptive reference, per ν."""
+    table = []
+    for (nu,), rs in sorted(groups(sweep["rows"], ["material.nu"]).items(), key=lambda kv: float(kv[0][0])):
+        ref = [r for r in rs if r.get("fem.adaptive") and is_num(r.get("fem.E_macro"))]
+        if not ref:
+            continue
+        E_ref = ref[0]["fem.E_macro"]
+        err = {r.get("fem.degree"): r["fem.E_macro"] / E_ref - 1 for r in rs
+               if not r.get("fem.adaptive") and is_num(r.get("fem.E_macro"))}
+        dofs = {r.get("fem.degree"): r.get("fem.dofs") for r in rs if not r.get("fem.adaptive")}
+        table.append([nu, f"{ref[0]['fem.dofs']}", pct(err.get(1)), pct(err.get(2)),
+                      f"{dofs.get(1)} / {dofs.get(2)}"])
+    doc.table(["ν", "reference DoFs (adaptive Q2)", "Q1 E error", "Q2 E error", "DoFs Q1 / Q2"],
+              table)
+    return table
 
 
 def main():
@@ -296,8 +315,16 @@ def main():
                    "Wall time against |E error| and |ν error| (scenes/sweeps/speed_accuracy.json).")
     doc.heading(2, "The FEM reference: DoFs against error")
     fem_section(doc, sweeps["fem_convergence"])
-    doc.para("Volumetric locking of Q1 and Q2 near ν → 0.5: [reports/fem-study.md]"
-             "(../fem-study.md), section 4.")
+    doc.heading(3, "Near incompressibility: Q1 and Q2 as ν → 0.5")
+    locking = locking_section(doc, sweeps["fem_locking"])
+    if locking:
+        doc.markdown_text(
+            f"Bonded platens, octant, equal DoFs (scenes/sweeps/fem_locking.json). Q1's E error "
+            f"grows from {locking[0][2]} at ν = {locking[0][0]} to {locking[-1][2]} at ν = "
+            f"{locking[-1][0]}: volumetric locking (the trilinear element cannot deform at "
+            f"constant volume without spurious stiffness); Q2's reaches only {locking[-1][3]}. The FEM "
+            "reference for ν near 0.5 must be Q2 (scene key `fem.degree`). The field errors are in "
+            "[reports/fem-study.md](../fem-study.md), section 4.")
 
     write_atomic(os.path.join(args.out, "index.md"), doc.markdown())
     write_atomic(os.path.join(args.out, "index.html"), doc.html("demfem paper report"))

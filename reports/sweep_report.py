@@ -690,7 +690,8 @@ def section_fem(doc, sw, opts):
         prev = None
         for (r, cases), e in zip(pts, errs):
             order = None
-            if prev is not None and prev[1] > 0 and e > 0:
+            if (prev is not None and prev[1] > 0 and e > 0
+                    and r["fem.dofs"] != prev[0]["fem.dofs"]):  # Q1 and Q2 at equal DoFs: no order
                 order = -3 * math.log(e / prev[1]) / math.log(r["fem.dofs"] / prev[0]["fem.dofs"])
             table.append((lab, ", ".join(cases), str(r["fem.dofs"]), text(r.get("fem.cells")),
                           val(r["fem.E_macro"], "Pa", True), f"{100 * e:.4f} %",
