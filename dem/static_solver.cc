@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 
 #include "dem/contact_law.h"
@@ -83,6 +84,10 @@ class LinearNetwork {
       for (int r = 0; r < 3; ++r)
         for (int c = 0; c < 3; ++c) {
           const double k = (kn - kt) * n[r] * n[c] + (r == c ? kt : 0.0);
+          // No structural zeros: on axis-aligned bonds (the whole cartesian lattice) the three
+          // displacement components decouple, and the factorisation then sees three
+          // independent systems instead of one three times larger.
+          if (k == 0.0) continue;
           for (int a = 0; a < 2; ++a)
             for (int e = 0; e < 2; ++e) {
               const long dr = dof_[3 * ends[a] + r], dc = dof_[3 * ends[e] + c];
@@ -248,6 +253,7 @@ struct GmresOutcome {
   int iterations = 0;
   double residual = 0;
   bool converged = false;
+  bool stagnated = false;  // three restart cycles in a row gained less than 10 % each
 };
 
 template <class Apply>
@@ -264,12 +270,22 @@ GmresOutcome gmres(const Apply& apply, const Vector& b, Vector& x, double tolera
   std::vector<Vector> V(m + 1);
   Eigen::MatrixXd H = Eigen::MatrixXd::Zero(m + 1, m);
   Vector cs(m), sn(m), g(m + 1);
+  double previous_cycle = INFINITY;
+  int flat_cycles = 0;
   while (out.iterations < max_iterations) {
     Vector r = b - apply(x);
     double beta = r.norm();
     out.residual = beta / bnorm;
     if (out.residual <= tolerance) {
       out.converged = true;
+      return out;
+    }
+    // A map with no fixed point (gain above 1) leaves GMRES stuck at a finite residual: stop
+    // instead of spending the whole iteration budget on it.
+    flat_cycles = out.residual > 0.9 * previous_cycle ? flat_cycles + 1 : 0;
+    previous_cycle = out.residual;
+    if (flat_cycles >= 3) {
+      out.stagnated = true;
       return out;
     }
     V[0] = r / beta;
@@ -363,12 +379,22 @@ StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options)
     for (long k = 0; k < v.size(); ++k) v(k) = std::sin(1.0 + 0.618 * double(k));  // deterministic
     v.normalize();
     std::vector<double> growth;
+    auto window_log_mean = [&growth](std::size_t end) {  // mean log growth of growth[end-10, end)
+      double s = 0;
+      for (std::size_t k = end - 10; k < end; ++k) s += std::log(std::max(growth[k], 1e-300));
+      return s / 10;
+    };
     for (int it = 0; it < options.gain_iterations; ++it) {
       Vector w = linear_part(v);
       const double norm = w.norm();
       growth.push_back(norm);
       if (norm == 0) break;
       v = w / norm;
+      // Stop once two consecutive windows of ten agree to 0.1 %: each iteration is a sparse
+      // solve, and on the large lattices the estimate would otherwise cost as much as the factor.
+      const std::size_t n = growth.size();
+      if (n >= 20 && n % 10 == 0 && std::abs(window_log_mean(n) - window_log_mean(n - 10)) < 1e-3)
+        break;
     }
     const std::size_t n = growth.size(), tail = std::min<std::size_t>(10, n);
     double log_sum = 0, log_prev = 0;
@@ -381,10 +407,13 @@ StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options)
           std::abs(log_sum - log_prev) / double(tail) < 0.01;  // under 1 % drift
     }
   }
-  if (!r.converged)
-    r.failure = "GMRES reached relative residual " + std::to_string(r.residual) + " after " +
-                std::to_string(r.iterations) + " iterations (tolerance " +
-                std::to_string(options.tolerance) + ")";
+  if (!r.converged) {
+    char text[160];
+    std::snprintf(
+        text, sizeof text, "GMRES %s relative residual %.3g after %d iterations (tolerance %.3g)",
+        g.stagnated ? "stagnated at" : "reached", r.residual, r.iterations, options.tolerance);
+    r.failure = text;
+  }
 
   // The fixed point in the explicit solver's fields.
   DemState& s = r.state;
