@@ -5,6 +5,7 @@ Every number in the tables comes from a run made by this script; nothing is edit
 Usage: reports/paper_tables.py [--demfem build/demfem] [--runs runs/paper] [--only NAME ...]
 """
 import argparse
+import concurrent.futures
 import csv
 import json
 import os
@@ -34,9 +35,11 @@ def scene_name(packing, nu, law):
     return f"{packing}_nu{int(round(nu * 100)):02d}_{law}"
 
 
-def run(demfem, scene, out):
+def run(demfem, scene, out, threads=None):
     start = time.time()
-    p = subprocess.run([demfem, "run", scene, "--out", out, "--quiet"], capture_output=True, text=True)
+    env = dict(os.environ, OMP_NUM_THREADS=str(threads)) if threads else None
+    p = subprocess.run([demfem, "run", scene, "--out", out, "--quiet"], capture_output=True,
+                       text=True, env=env)
     wall = time.time() - start
     if p.returncode != 0:
         return {"error": p.stderr.strip(), "wall": wall}
@@ -45,21 +48,43 @@ def run(demfem, scene, out):
     return s
 
 
-def variant(args, scene, name, suffix, label, changes):
-    """Runs (or with --reuse reads) the scene with `changes` merged into its sections, under
-    RUNS-SUFFIX/NAME; returns the summary's `dem` part."""
+def variant_scene(args, scene, name, suffix, changes):
+    """Writes the scene with `changes` merged into its sections as RUNS-SUFFIX/NAME.json;
+    returns (scene file, run directory)."""
     out_root = args.runs + "-" + suffix
-    out = os.path.join(out_root, name)
-    if args.reuse and os.path.exists(os.path.join(out, "summary.json")):
-        return json.load(open(os.path.join(out, "summary.json"))).get("dem", {})
+    os.makedirs(out_root, exist_ok=True)
     scene_json = json.load(open(scene))
     for section, values in changes.items():
         scene_json[section].update(values)
-    os.makedirs(out_root, exist_ok=True)
     path = os.path.join(out_root, name + ".json")
     json.dump(scene_json, open(path, "w"), indent=2)
-    print(f"running {name} {label} ...", file=sys.stderr, flush=True)
-    return run(args.demfem, path, out).get("dem", {})
+    return path, os.path.join(out_root, name)
+
+
+def run_all(args, jobs):
+    """Runs (or with --reuse reads) every (key, scene, out) job, `args.jobs` at a time with one
+    OpenMP thread each (or one at a time with all threads); longest first."""
+    results = {}
+    todo = []
+    for key, scene, out in jobs:
+        if args.reuse and os.path.exists(os.path.join(out, "summary.json")):
+            s = json.load(open(os.path.join(out, "summary.json")))
+            s["wall"] = s.get("dem", {}).get("wall_seconds", 0)
+            results[key] = s
+        else:
+            todo.append((key, scene, out))
+    # the cartesian cube is four times the others: start it first
+    todo.sort(key=lambda j: 0 if "cartesian" in j[0][0] else 1)
+    threads = 1 if args.jobs > 1 else None
+
+    def one(job):
+        key, scene, out = job
+        print(f"running {key[0]} ({key[1]}) ...", file=sys.stderr, flush=True)
+        return key, run(args.demfem, scene, out, threads)
+    with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
+        for key, s in pool.map(one, todo):
+            results[key] = s
+    return results
 
 
 def pct(x):
@@ -72,55 +97,58 @@ def main():
     ap.add_argument("--runs", default=os.path.join(ROOT, "runs", "paper"))
     ap.add_argument("--out", default=os.path.join(ROOT, "reports", "paper-tables"))
     ap.add_argument("--reuse", action="store_true", help="read existing runs instead of rerunning")
+    ap.add_argument("--jobs", type=int, default=2,
+                    help="runs at a time (each with one OpenMP thread when more than one)")
     args = ap.parse_args()
-    rows = []
+    # Each scene three ways: as given (α areas); on the exact power-diagram areas; and on exact
+    # cells solved statically (bonds = power-diagram faces, exact areas, the law's fixed point by
+    # GMRES).
+    jobs, names = [], []
     for nu in (0.2, 0.35):
         for packing in PACKINGS:
             for law in LAWS:
                 name = scene_name(packing, nu, law)
-                out = os.path.join(args.runs, name)
                 scene = os.path.join(ROOT, "scenes", "paper", name + ".json")
-                if args.reuse and os.path.exists(os.path.join(out, "summary.json")):
-                    s = json.load(open(os.path.join(out, "summary.json")))
-                    s["wall"] = s["dem"]["wall_seconds"]
-                else:
-                    print(f"running {name} ...", file=sys.stderr, flush=True)
-                    s = run(args.demfem, scene, out)
-                d = s.get("dem", {})
-                measure = PAPER_MEASURE[packing]
-                # The same scene on the exact power-diagram areas (a third column), and on exact
-                # cells solved statically (a fourth): bonds = power-diagram faces, exact areas,
-                # the law's fixed point by GMRES (the cartesian cube's 390k unknowns take about
-                # 2 minutes and 4.4 GB to factor).
-                xd = variant(args, scene, name, "exact", "with exact areas",
-                             {"dem": {"area_model": "exact"}})
-                cd = variant(args, scene, name, "cells", "on exact cells, static",
-                             {"packing": {"bonds": "power_faces"},
-                              "dem": {"area_model": "exact", "solver": "static"}})
-                row = {
-                    "scene": name, "packing": packing, "law": law, "nu_input": nu,
-                    "paper_E_error_pct": PAPER[(packing, law, nu)][0],
-                    "paper_nu_error_pct": PAPER[(packing, law, nu)][1],
-                    "stable": d.get("stable"), "unstable_step": d.get("unstable_step"),
-                    "spheres": d.get("spheres"), "bonds": d.get("bonds"),
-                    "coordination": d.get("coordination"), "steps": d.get("steps"),
-                    "converged": d.get("converged"), "nu_measure": measure,
-                    "E_error": d.get("E_error"), "nu_error": d.get(measure + "_error"),
-                    "nu_diagonal_error": d.get("nu_diagonal_error"),
-                    "nu_bonds_error": d.get("nu_bonds_error"),
-                    "nu_faces_error": d.get("nu_faces_error"),
-                    "E_interior_error": d.get("E_interior_error"),
-                    "nu_interior_error": d.get("nu_interior_error"),
-                    "exact_stable": xd.get("stable"), "exact_unstable_step": xd.get("unstable_step"),
-                    "exact_E_error": xd.get("E_error"), "exact_nu_error": xd.get(measure + "_error"),
-                    "cells_converged": cd.get("converged"),
-                    "cells_E_error": cd.get("E_error"), "cells_nu_error": cd.get(measure + "_error"),
-                    "cells_nu_faces_error": cd.get("nu_faces_error"),
-                    "cells_solve_seconds": cd.get("solve_seconds"),
-                    "wall_seconds": round(s.get("wall", 0), 1), "error": s.get("error"),
-                    "commit": s.get("demfem", {}).get("commit"),
-                }
-                rows.append(row)
+                names.append((name, packing, law, nu))
+                jobs.append(((name, "alpha"), scene, os.path.join(args.runs, name)))
+                jobs.append(((name, "exact"), *variant_scene(args, scene, name, "exact",
+                                                              {"dem": {"area_model": "exact"}})))
+                jobs.append(((name, "cells"), *variant_scene(
+                    args, scene, name, "cells",
+                    {"packing": {"bonds": "power_faces"},
+                     "dem": {"area_model": "exact", "solver": "static"}})))
+    results = run_all(args, jobs)
+    rows = []
+    for name, packing, law, nu in names:
+        s = results[(name, "alpha")]
+        d = s.get("dem", {})
+        xd = results[(name, "exact")].get("dem", {})
+        cd = results[(name, "cells")].get("dem", {})
+        measure = PAPER_MEASURE[packing]
+        row = {
+            "scene": name, "packing": packing, "law": law, "nu_input": nu,
+            "paper_E_error_pct": PAPER[(packing, law, nu)][0],
+            "paper_nu_error_pct": PAPER[(packing, law, nu)][1],
+            "stable": d.get("stable"), "unstable_step": d.get("unstable_step"),
+            "spheres": d.get("spheres"), "bonds": d.get("bonds"),
+            "coordination": d.get("coordination"), "steps": d.get("steps"),
+            "converged": d.get("converged"), "nu_measure": measure,
+            "E_error": d.get("E_error"), "nu_error": d.get(measure + "_error"),
+            "nu_diagonal_error": d.get("nu_diagonal_error"),
+            "nu_bonds_error": d.get("nu_bonds_error"),
+            "nu_faces_error": d.get("nu_faces_error"),
+            "E_interior_error": d.get("E_interior_error"),
+            "nu_interior_error": d.get("nu_interior_error"),
+            "exact_stable": xd.get("stable"), "exact_unstable_step": xd.get("unstable_step"),
+            "exact_E_error": xd.get("E_error"), "exact_nu_error": xd.get(measure + "_error"),
+            "cells_converged": cd.get("converged"),
+            "cells_E_error": cd.get("E_error"), "cells_nu_error": cd.get(measure + "_error"),
+            "cells_nu_faces_error": cd.get("nu_faces_error"),
+            "cells_solve_seconds": cd.get("solve_seconds"),
+            "wall_seconds": round(s.get("wall", 0), 1), "error": s.get("error"),
+            "commit": s.get("demfem", {}).get("commit"),
+        }
+        rows.append(row)
     write(rows, args.out)
 
 
@@ -140,7 +168,8 @@ def write(rows, out):
              "last two columns rerun the same scene on the exact power-diagram areas "
              "(`dem.area_model = exact`, CGAL). The last three rerun it on exact cells with the static "
              "solver: bonds = the power-diagram faces (`packing.bonds = power_faces`), exact areas, "
-             "`dem.solver = static` (ν by the paper's measure, then by the side faces). "
+             "`dem.solver = static` (ν by the paper's measure, then by the side faces). The runs "
+             "go two at a time with one thread each (`--jobs`); \"wall s\" is a run's own time. "
              "reports/random-study.md varies the random specimen further.", ""]
     for nu in (0.2, 0.35):
         lines += [f"## ν = {nu} (Table {2 if nu == 0.2 else 3})", "",
