@@ -130,6 +130,10 @@ std::string file_fingerprint(const std::string& path) {
 }
 
 void print_comparison(const json& c) {
+  if (c.contains("skipped")) {
+    std::printf("compare: skipped: %s\n", c["skipped"].get<std::string>().c_str());
+    return;
+  }
   auto pct = [](const json& v) {
     return v.is_number() ? std::to_string(100 * v.get<double>()).substr(0, 6) + " %"
                          : std::string("n/a");
@@ -226,8 +230,16 @@ int run_scene(const std::string& scene_path, const std::string& out_dir, Stages 
   if (stages.areas) summary["areas"] = run_areas_stage(ctx, packing);
   if (stages.dem) summary["dem"] = run_dem_stage(ctx, packing, std::move(bonds));
   if (stages.fem) summary["fem"] = run_fem_stage(ctx, packing);
-  if (stages.dem && stages.fem && mpi.rank() == 0 && summary["dem"].value("stable", false))
-    summary["compare"] = run_compare_stage(ctx.out_dir, ctx.scene, summary);
+  if (stages.dem && stages.fem && mpi.rank() == 0 && summary["dem"].value("stable", false)) {
+    // No dem.h5 (output.fields off, or a run stopped before its ramp ended): nothing to compare,
+    // and that is said, not an error.
+    if (fs::exists(ctx.out_dir + "/dem.h5"))
+      summary["compare"] = run_compare_stage(ctx.out_dir, ctx.scene, summary);
+    else
+      summary["compare"] = {{"skipped",
+                             "no dem.h5 (output.fields is false or the DEM stopped "
+                             "before its ramp ended)"}};
+  }
   if (stop_requested) throw InterruptedError("interrupted; nothing was moved into " + out_dir);
   write_summary(ctx, summary);
   staged.commit();
@@ -298,20 +310,24 @@ int run_sweep(const std::string& sweep_path, const std::string& out_dir, const M
     write_file_atomically(scene_file, c.scene.dump(2) + "\n");
     const auto start = std::chrono::steady_clock::now();
     json row;
+    auto elapsed = [&start] {
+      return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    };
     try {
       run_scene(scene_file, case_dir, Stages{true, false, true, false, true}, true, mpi, {}, false);
-      const double seconds =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
       std::ifstream in(case_dir + "/summary.json");
-      row = sweep_row(c, json::parse(in), seconds);
-    } catch (const SolverError& e) {
-      row = sweep_row(c, json::object(), 0);
-      row["error"] = e.what();
-    } catch (const FileError& e) {
-      row = sweep_row(c, json::object(), 0);
+      row = sweep_row(c, json::parse(in), elapsed());
+    } catch (const InterruptedError&) {
+      throw InterruptedError("sweep interrupted at case " + c.id + "; nothing was moved into " +
+                             out_dir);
+    } catch (const std::exception& e) {
+      // A case that fails (solver, file, memory) is a row with its error; the sweep goes on.
+      row = sweep_row(c, json::object(), elapsed());
       row["error"] = e.what();
     }
-    if (stop_requested) throw InterruptedError("interrupted; nothing was moved into " + out_dir);
+    if (stop_requested)
+      throw InterruptedError("sweep interrupted after case " + c.id + "; nothing was moved into " +
+                             out_dir);
     std::string result;
     if (row.contains("error"))
       result = "error: " + row["error"].get<std::string>();

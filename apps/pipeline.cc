@@ -49,12 +49,14 @@ double relative_error(double measured, double expected) {
   return expected != 0 ? measured / expected - 1.0 : measured - expected;
 }
 
+#ifdef DEMFEM_HAVE_FEM
 std::vector<std::array<double, 3>> centres_of(const dem::Packing& p) {
   std::vector<std::array<double, 3>> c(p.size());
   for (std::size_t s = 0; s < p.size(); ++s)
     c[s] = {p.position[s].x, p.position[s].y, p.position[s].z};
   return c;
 }
+#endif
 
 // Spheres without bonds and specimens in several pieces cannot carry a load: refuse them.
 void check_connectivity(const dem::Packing& packing, const dem::BondList& bonds) {
@@ -591,10 +593,14 @@ void add_macro_errors(json& j, const json& dem, const json& fem, double E, doubl
     return measured.is_number() ? finite_or_null(relative_error(measured.get<double>(), expected))
                                 : json(nullptr);
   };
-  const double fem_E = fem["E_macro"].is_number() ? fem["E_macro"].get<double>() : std::nan("");
-  const double fem_nu = fem["nu"].is_number() ? fem["nu"].get<double>() : std::nan("");
-  j["E_error_vs_input"] = error(dem["E_macro"], E);
-  j["E_error_vs_fem"] = error(dem["E_macro"], fem_E);
+  auto number = [](const json& section, const char* key) {
+    return section.contains(key) && section[key].is_number() ? section[key].get<double>()
+                                                             : std::nan("");
+  };
+  const double fem_E = number(fem, "E_macro"), fem_nu = number(fem, "nu");
+  const json dem_E = dem.contains("E_macro") ? dem["E_macro"] : json(nullptr);
+  j["E_error_vs_input"] = error(dem_E, E);
+  j["E_error_vs_fem"] = error(dem_E, fem_E);
   for (const char* key : {"nu_diagonal", "nu_bonds", "nu_faces", "nu_interior"}) {
     const json value = dem.contains(key) ? dem[key] : json(nullptr);
     j[std::string(key) + "_error_vs_input"] = error(value, nu);
@@ -606,7 +612,7 @@ void add_macro_errors(json& j, const json& dem, const json& fem, double E, doubl
 
 json run_compare_stage(const std::string& run_dir, const Scene& scene, const json& summary) {
   for (const char* section : {"dem", "fem"})
-    if (!summary.contains(section))
+    if (!summary.contains(section) || !summary[section].is_object())
       throw FileError(run_dir + "/summary.json has no " + section +
                       " section: compare needs a run with both the DEM and the FEM stage");
   const json& dem_summary = summary["dem"];

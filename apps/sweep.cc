@@ -18,14 +18,18 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-json read_json_file(const std::string& path, const char* what) {
+// Keys in the file's order: the sweep's grid and labels follow the order the user wrote.
+using ordered = nlohmann::ordered_json;
+
+template <class Json = json>
+Json read_json_file(const std::string& path, const char* what) {
   std::ifstream in(path);
   if (!in) throw FileError(path + ": cannot open " + what);
   std::stringstream text;
   text << in.rdbuf();
   try {
-    return json::parse(text.str());
-  } catch (const json::parse_error& e) {
+    return Json::parse(text.str());
+  } catch (const typename Json::parse_error& e) {
     std::string message = e.what();
     for (char& ch : message)
       if (ch == '\n') ch = ' ';
@@ -73,8 +77,9 @@ std::string value_text(const json& v) {
 }  // namespace
 
 Sweep read_sweep(const std::string& path) {
-  const json file = read_json_file(path, "sweep file");
-  if (!file.is_object()) throw InputError("", path + ": a sweep file is a JSON object");
+  const ordered file_in_order = read_json_file<ordered>(path, "sweep file");
+  if (!file_in_order.is_object()) throw InputError("", path + ": a sweep file is a JSON object");
+  const json file = json::parse(file_in_order.dump());
   const fs::path dir = fs::path(path).parent_path();
   static const std::set<std::string> known{"name", "description", "base",
                                            "vary", "cases",       "report"};
@@ -84,6 +89,11 @@ Sweep read_sweep(const std::string& path) {
                        "unknown sweep key (known: name, description, base, vary, cases, report)");
   Sweep sweep;
   sweep.source_path = path;
+  for (const char* key : {"name", "description"})
+    if (file.contains(key) && !file[key].is_string())
+      throw InputError(key, "must be a string, got " + file[key].dump());
+  if (file.contains("report") && !file["report"].is_object())
+    throw InputError("report", "must be an object, got " + file["report"].dump());
   sweep.name = file.value("name", fs::path(path).stem().string());
   sweep.description = file.value("description", std::string());
   sweep.report = file.value("report", json::object());
@@ -103,32 +113,35 @@ Sweep read_sweep(const std::string& path) {
   }
 
   // The grid of `vary` (first key slowest), crossed with the explicit `cases` list.
-  std::vector<json> grid{json::object()};
+  constexpr std::size_t max_cases = 10000;
+  std::vector<ordered> grid{ordered::object()};
   if (file.contains("vary")) {
     if (!file["vary"].is_object()) throw InputError("vary", "must be an object of key: [values]");
-    for (const auto& [key, values] : file["vary"].items()) {
+    for (const auto& [key, values] : file_in_order["vary"].items()) {
       if (!values.is_array() || values.empty())
         throw InputError("vary." + key,
                          "must be a non-empty array of values, got " + values.dump());
+      if (grid.size() * values.size() > max_cases)
+        throw InputError("vary", "expands into more than " + std::to_string(max_cases) + " cases");
       sweep.varied.push_back(key);
-      std::vector<json> next;
-      for (const json& g : grid)
-        for (const json& v : values) {
-          json o = g;
+      std::vector<ordered> next;
+      for (const ordered& g : grid)
+        for (const ordered& v : values) {
+          ordered o = g;
           o[key] = v;
           next.push_back(o);
         }
       grid = std::move(next);
     }
   }
-  std::vector<json> listed{json::object()};
+  std::vector<ordered> listed{ordered::object()};
   std::vector<std::string> case_keys;
   if (file.contains("cases")) {
     if (!file["cases"].is_array() || file["cases"].empty())
       throw InputError("cases", "must be a non-empty array of {key: value} objects");
     listed.clear();
     for (std::size_t k = 0; k < file["cases"].size(); ++k) {
-      const json& c = file["cases"][k];
+      const ordered& c = file_in_order["cases"][k];
       if (!c.is_object())
         throw InputError("cases[" + std::to_string(k) + "]", "must be an object, got " + c.dump());
       for (const auto& [key, value] : c.items())
@@ -142,36 +155,34 @@ Sweep read_sweep(const std::string& path) {
     if (std::find(case_keys.begin(), case_keys.end(), key) == case_keys.end())
       case_keys.push_back(key);
   sweep.varied = case_keys;
-  if (grid.size() * listed.size() > 10000)
+  if (grid.size() * listed.size() > max_cases)
     throw InputError("vary", "expands into " + std::to_string(grid.size() * listed.size()) +
-                                 " cases (at most 10000)");
+                                 " cases (at most " + std::to_string(max_cases) + ")");
 
-  for (const json& l : listed)
-    for (const json& g : grid) {
+  for (const ordered& l : listed)
+    for (const ordered& g : grid) {
       SweepCase c;
       char id[16];
       std::snprintf(id, sizeof id, "%03zu", sweep.cases.size());
       c.id = id;
-      c.overrides = l;
-      for (const auto& [key, value] : g.items()) c.overrides[key] = value;
+      ordered overrides = l;
+      for (const auto& [key, value] : g.items()) overrides[key] = value;
+      c.overrides = json::parse(overrides.dump());
       c.scene = base;
-      for (const auto& [key, value] : c.overrides.items()) {
-        json v = value;
-        if (key == "packing.file" || key == "dem.area_file") {
-          json wrapper = json::object();
-          set_dotted(wrapper, key, v);
-          absolutise_paths(wrapper, dir);
-          v = wrapper[key.substr(0, key.find('.'))][key.substr(key.find('.') + 1)];
-        }
-        set_dotted(c.scene, key, v);
-      }
+      for (const auto& [key, value] : overrides.items())
+        set_dotted(c.scene, key, json::parse(value.dump()));
+      // The base's paths are absolute already; what is still relative came with an override
+      // (a key or a whole section) and is relative to the sweep file.
+      absolutise_paths(c.scene, dir);
       std::string label;
-      for (const auto& [key, value] : c.overrides.items())
-        label += (label.empty() ? "" : ", ") + key + "=" + value_text(value);
+      for (const auto& [key, value] : overrides.items())
+        label += (label.empty() ? "" : ", ") + key + "=" + value_text(json::parse(value.dump()));
       c.scene["name"] = sweep.name + "-" + c.id;
       c.scene["description"] = label.empty() ? "the base scene" : label;
       try {
-        validate_run_inputs(parse_scene(c.scene, path));
+        const Scene scene = parse_scene(c.scene, path);
+        validate_run_inputs(scene);
+        if (scene.packing.kind == "file") make_packing(scene);  // the file must be readable too
       } catch (const InputError& e) {
         throw InputError("", path + ": case " + c.id + " (" + label + "): " + e.what());
       } catch (const FileError& e) {
@@ -192,6 +203,7 @@ json sweep_row(const SweepCase& c, const json& summary, double seconds) {
       if (value.is_primitive()) row[std::string(section) + "." + key] = value;
   }
   row["label"] = c.scene.value("description", std::string());  // the case's own overrides
+  row["scene_file"] = "cases/" + c.id + ".json";
   row["case_seconds"] = seconds;
   return row;
 }

@@ -31,11 +31,11 @@ double root_mean_square(const std::vector<double>& v, const std::vector<char>& u
   long n = 0;
   for (std::size_t i = 0; i < v.size(); ++i)
     if (use[i]) s += v[i] * v[i], ++n;
-  return n > 0 ? std::sqrt(s / n) : 0.0;
+  return n > 0 ? std::sqrt(s / n) : std::nan("");  // no spheres: no figure, not a zero error
 }
 
 double percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0.0;
+  if (v.empty()) return std::nan("");
   std::sort(v.begin(), v.end());
   const double pos = q * double(v.size() - 1);
   const std::size_t lo = std::size_t(std::floor(pos)), hi = std::min(lo + 1, v.size() - 1);
@@ -64,13 +64,14 @@ struct SphereErrors {
 // diameter fall in the middle of a bin, not on an edge.
 Profile boundary_profile(const std::vector<double>& distance, const std::vector<char>& include,
                          double width, const SphereErrors& e) {
-  const double far = *std::max_element(distance.begin(), distance.end());
+  const double far = std::max(0.0, *std::max_element(distance.begin(), distance.end()));
   const std::size_t bins = std::size_t(std::floor(far / width + 0.5)) + 1;
   std::vector<double> n(bins), dem_strain(bins), fem_strain(bins), strain_n(bins), dem_stress(bins),
       fem_stress(bins), strain_sq(bins), stress_sq(bins), displacement_sq(bins);
   for (std::size_t i = 0; i < distance.size(); ++i) {
     if (!include[i]) continue;
-    const std::size_t k = std::min(bins - 1, std::size_t(std::floor(distance[i] / width + 0.5)));
+    const double d = std::max(0.0, distance[i]);  // centres within the slack of a face
+    const std::size_t k = std::min(bins - 1, std::size_t(std::floor(d / width + 0.5)));
     n[k] += 1;
     dem_stress[k] += e.stress_dem[i][8];
     fem_stress[k] += e.fem.stress[i][8];
@@ -106,7 +107,7 @@ void check_same_centres(const DiscreteField& dem, const ContinuumField& fem, Vec
                     " spheres: the two stages ran on different packings");
   const double tolerance = 1e-9 * std::max({box.x, box.y, box.z});
   for (std::size_t i = 0; i < dem.position.size(); ++i)
-    if (norm(dem.position[i] - fem.position[i]) > tolerance) {
+    if (!(norm(dem.position[i] - fem.position[i]) <= tolerance)) {
       std::ostringstream m;
       m << "fem.h5 point " << i << " is at (" << fem.position[i].x << ", " << fem.position[i].y
         << ", " << fem.position[i].z << ") but dem.h5 sphere " << i << " at (" << dem.position[i].x
@@ -175,10 +176,22 @@ FieldComparison compare_fields(const DiscreteField& dem, const ContinuumField& f
   check_same_centres(dem, fem, box);
   const std::size_t n = dem.position.size(), nb = dem.bonds.size();
   if (n == 0) throw FileError("dem.h5 has no spheres");
+  if (!(box.x > 0 && box.y > 0 && box.z > 0))
+    throw FileError("dem.h5: the box must have positive sides");
+  const double slack = 1e-9 * std::max({box.x, box.y, box.z});
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec3 x = dem.position[i];
+    for (int k = 0; k < 3; ++k)
+      if (!(x[k] >= -slack && x[k] <= box[k] + slack))
+        throw FileError("dem.h5: sphere " + std::to_string(i) + " lies outside the box");
+  }
   FieldComparison c;
   c.interior_layers = options.interior_layers;
   double radius_sum = 0;
-  for (double r : dem.radius) radius_sum += r;
+  for (double r : dem.radius) {
+    if (!(r > 0)) throw FileError("dem.h5: /spheres/radius must be positive");
+    radius_sum += r;
+  }
   c.layer_thickness = 2 * radius_sum / double(n);
   const double interior_distance = options.interior_layers * c.layer_thickness;
 
@@ -194,7 +207,8 @@ FieldComparison compare_fields(const DiscreteField& dem, const ContinuumField& f
   for (std::size_t i = 0; i < n; ++i) {
     c.platen_distance[i] = platen_distance(dem.position[i], box);
     c.side_distance[i] = side_distance(dem.position[i], box);
-    inside[i] = std::min(c.platen_distance[i], c.side_distance[i]) >= interior_distance - 1e-12;
+    inside[i] =
+        std::min(c.platen_distance[i], c.side_distance[i]) >= interior_distance;  // as dem/measure
     c.interior[i] = inside[i];
     c.interior_spheres += inside[i];
   }
@@ -219,7 +233,7 @@ FieldComparison compare_fields(const DiscreteField& dem, const ContinuumField& f
   }
   for (std::size_t i = 0; i < n; ++i)
     c.displacement_error_relative[i] = fem_max > 0 ? norm(c.displacement_error[i]) / fem_max : 0.0;
-  auto ratio = [](double a, double b) { return b > 0 ? a / b : 0.0; };
+  auto ratio = [](double a, double b) { return b > 0 ? a / b : std::nan(""); };
   c.displacement_error_l2 = ratio(std::sqrt(err_sq), std::sqrt(fem_sq));
   c.displacement_error_max = ratio(err_max, fem_max);
   c.displacement_error_l2_interior = ratio(std::sqrt(err_sq_interior), std::sqrt(fem_sq_interior));
@@ -228,7 +242,7 @@ FieldComparison compare_fields(const DiscreteField& dem, const ContinuumField& f
   // Strain and stress, each relative to the RMS of the FEM field's norm
   std::vector<char> strain_valid;
   c.strain_dem = neighbour_strain(dem.position, c.displacement_dem, dem.bonds, strain_valid);
-  c.strain_error.assign(n, 0.0);
+  c.strain_error.assign(n, std::nan(""));  // NaN where the bonds do not span 3D
   c.stress_error.assign(n, 0.0);
   std::vector<double> fem_strain_norm(n), fem_stress_norm(n);
   for (std::size_t i = 0; i < n; ++i) {
@@ -251,7 +265,7 @@ FieldComparison compare_fields(const DiscreteField& dem, const ContinuumField& f
   c.strain_error_l2_interior = root_mean_square(c.strain_error, strain_inside);
   c.stress_error_l2 = root_mean_square(c.stress_error, all);
   c.stress_error_l2_interior = root_mean_square(c.stress_error, inside);
-  c.stress_zz_mean_error = fem_szz != 0 ? dem_szz / fem_szz - 1.0 : 0.0;
+  c.stress_zz_mean_error = fem_szz != 0 ? dem_szz / fem_szz - 1.0 : std::nan("");
 
   // Poisson field: Eq. 26 per inclined bond, DEM against the FE displacement on the same bond
   c.bond_nu_fem.assign(nb, 0.0);
@@ -276,6 +290,8 @@ FieldComparison compare_fields(const DiscreteField& dem, const ContinuumField& f
     }
   }
   c.nu_field_bonds = long(dem_values.size());
+  c.nu_field_mean = c.nu_field_std = c.nu_field_p05 = c.nu_field_p95 = std::nan("");
+  c.nu_field_fem_mean = c.nu_field_error_rms = std::nan("");
   if (!dem_values.empty()) {
     const double m = std::accumulate(dem_values.begin(), dem_values.end(), 0.0) / dem_values.size();
     double var = 0;
@@ -306,7 +322,7 @@ FieldComparison compare_fields(const DiscreteField& dem, const ContinuumField& f
   c.platen_profile = boundary_profile(c.platen_distance, all, c.layer_thickness / 2, errors);
   std::vector<char> away_from_platens(n);
   for (std::size_t i = 0; i < n; ++i)
-    away_from_platens[i] = c.platen_distance[i] >= interior_distance - 1e-12;
+    away_from_platens[i] = c.platen_distance[i] >= interior_distance;
   if (std::any_of(away_from_platens.begin(), away_from_platens.end(), [](char v) { return v; }))
     c.side_profile =
         boundary_profile(c.side_distance, away_from_platens, c.layer_thickness / 2, errors);
@@ -359,8 +375,9 @@ DiscreteField read_discrete_field(const std::string& dem_h5) {
   d.displacement = read_vectors(f, "/spheres/displacement", n);
   d.stress = read_tensors(f, "/spheres/stress", n);
   d.radius = read_scalars(f, "/spheres/radius", n);
-  check_finite(dem_h5, "/spheres/displacement", f.read_doubles("/spheres/displacement"));
-  check_finite(dem_h5, "/spheres/stress", f.read_doubles("/spheres/stress"));
+  for (const char* name :
+       {"/spheres/position", "/spheres/displacement", "/spheres/stress", "/spheres/radius"})
+    check_finite(dem_h5, name, f.read_doubles(name));
   const auto pair_shape = f.shape("/bonds/pairs");
   if (pair_shape.size() != 2 || pair_shape[1] != 2)
     throw FileError(dem_h5 + ": /bonds/pairs must have shape (M, 2)");
@@ -375,6 +392,7 @@ DiscreteField read_discrete_field(const std::string& dem_h5) {
     d.bonds[b] = {i, j};
   }
   d.bond_nu = read_scalars(f, "/bonds/nu", nb);
+  check_finite(dem_h5, "/bonds/nu", d.bond_nu);
   const std::vector<double> inclined = read_scalars(f, "/bonds/inclined", nb);
   d.bond_inclined.resize(nb);
   for (std::size_t b = 0; b < nb; ++b) d.bond_inclined[b] = inclined[b] != 0;
@@ -389,7 +407,8 @@ ContinuumField read_continuum_field(const std::string& fem_h5) {
   c.displacement = read_vectors(f, "/points/displacement", n);
   c.strain = read_tensors(f, "/points/strain", n);
   c.stress = read_tensors(f, "/points/stress", n);
-  for (const char* name : {"/points/displacement", "/points/strain", "/points/stress"})
+  for (const char* name :
+       {"/points/position", "/points/displacement", "/points/strain", "/points/stress"})
     check_finite(fem_h5, name, f.read_doubles(name));
   return c;
 }

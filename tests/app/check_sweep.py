@@ -42,6 +42,17 @@ with open(os.path.join(out, "sweep.csv")) as f:
 assert len(lines) == 4 and lines[0]["dem.law"] == "standard"
 assert float(lines[2]["dem.E_error"]) == rows[2]["dem.E_error"]
 
+# the grid follows the file's key order (first key slowest), not the alphabet
+order = {"name": "order", "base": os.path.abspath(base_scene),
+         "vary": {"dem.time_step_factor": [0.3, 0.5], "dem.damping_ratio": [1.0, 2.0]}}
+json.dump(order, open(path, "w"))
+order_out = out + "_order"
+shutil.rmtree(order_out, ignore_errors=True)
+subprocess.run([exe, "sweep", path, "--out", order_out], check=True, capture_output=True)
+t = json.load(open(os.path.join(order_out, "sweep.json")))
+assert t["varied"] == ["dem.time_step_factor", "dem.damping_ratio"], t["varied"]
+assert [r["dem.damping_ratio"] for r in t["rows"]] == [1.0, 2.0, 1.0, 2.0]
+
 # one bad case: refused before running, nothing written
 sweep["cases"].append({"dem.law": "improved", "material.nu": 0.7})
 json.dump(sweep, open(path, "w"))

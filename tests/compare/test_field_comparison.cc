@@ -175,6 +175,30 @@ TEST(FieldComparison, ProfilesBinByHalfDiameterFromTheNearerFace) {
   EXPECT_EQ(c.platen_profile.count[3], 49);
 }
 
+TEST(FieldComparison, NoInteriorSpheresGiveNoInteriorFigureRatherThanZero) {
+  const Lattice l = lattice(4, 0.02);
+  const Fields f = ucs_fields(l, 1e-4, 0.2, 1e9, 1.1, {});
+  const FieldComparison c = compare_fields(f.dem, f.fem, {l.box, 10.0});
+  EXPECT_EQ(c.interior_spheres, 0);
+  EXPECT_TRUE(std::isnan(c.displacement_error_l2_interior));
+  EXPECT_TRUE(std::isnan(c.stress_error_l2_interior));
+  EXPECT_NEAR(c.displacement_error_l2, 0.1, 1e-9);
+}
+
+TEST(FieldComparison, BadFieldsAreRefused) {
+  const Lattice l = lattice(3, 0.1);
+  Fields f = ucs_fields(l, 1e-4, 0.2, 1e9, 1.0, {});
+  Fields outside = f;
+  outside.dem.position[2].x = outside.fem.position[2].x = 1.0;  // box is 0.2 wide
+  EXPECT_THROW(compare_fields(outside.dem, outside.fem, {l.box, 1.0}), FileError);
+  Fields no_radius = f;
+  no_radius.dem.radius[0] = 0;
+  EXPECT_THROW(compare_fields(no_radius.dem, no_radius.fem, {l.box, 1.0}), FileError);
+  Fields nan_centre = f;
+  nan_centre.fem.position[1].y = std::nan("");
+  EXPECT_THROW(compare_fields(nan_centre.dem, nan_centre.fem, {l.box, 1.0}), FileError);
+}
+
 TEST(FieldComparison, DifferentCentresAreRefused) {
   const Lattice l = lattice(3, 0.1);
   Fields f = ucs_fields(l, 1e-4, 0.2, 1e9, 1.0, {});
