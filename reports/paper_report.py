@@ -289,9 +289,10 @@ def main():
     if unconverged:
         text.append(
             "- **Stable but not converged**: " + "; ".join(f"{r[0]} at ν = {r[3]}" for r in unconverged) +
-            ". These explicit runs neither blow up nor settle within `dem.max_steps`: the shear "
-            "term's gain close to 1 (above) makes the last digits decay very slowly; the static "
-            "solver reaches the same fixed point directly.")
+            ". These explicit runs neither blow up nor settle within the sweep's `dem.max_steps`; "
+            "the static solver finds the fixed point of the same model (table above). On the "
+            "2 cm specimen the same explicit model explodes later (docs/dem.md), so an "
+            "unconverged run is not a stable one.")
     text.append(
         "- **The static solver's answers at ν ≥ 0.5 are not physical**: it finds the fixed "
         "point of the equations, but the continuum has none that is stable. The tool accepts "
