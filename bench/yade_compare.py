@@ -46,6 +46,8 @@ def main():
     ap.add_argument("--demfem", default=os.path.join(ROOT, "build", "demfem"))
     ap.add_argument("--out", default=os.path.join(ROOT, "runs", "yade"))
     ap.add_argument("--load-steps", type=int, default=500)
+    ap.add_argument("--throughput-steps", type=int, default=600)
+    ap.add_argument("--rounds", type=int, default=3)
     args = ap.parse_args()
     if not shutil.which("yade"):
         sys.exit("yade_compare: error: yade is not installed (apt-get install yade)")
@@ -57,24 +59,37 @@ def main():
     run([args.demfem, "run", SCENE, "--out", converged, "--quiet"], env=one_core)
     dem = json.load(open(os.path.join(converged, "summary.json")))["dem"]
 
-    # 2. YADE: the same spheres and bonds, its own loading and hold until balanced, one thread
+    # 2. YADE: the same spheres and bonds, its own loading and hold until balanced, one thread:
+    # its E
     result = os.path.join(args.out, "yade.json")
     run(["yade", "-n", "-x", "-j1", os.path.join(ROOT, "bench", "yade", "yade_ucs.py"), converged,
          result, str(args.load_steps), "20000"])
     yade = json.load(open(result))
 
-    # 3. demfem for exactly YADE's number of steps (no early stop), for the throughput
+    # 3. Throughput, in rounds that alternate the two codes on the same number of steps, so
+    # that a change of the machine's speed during the benchmark (a shared host) hits both; the
+    # median ratio is reported.
+    steps = args.throughput_steps
     scene = json.load(open(SCENE))
-    scene["dem"].update({"tolerance": 1e-300, "max_steps": yade["steps"]})
+    scene["dem"].update({"tolerance": 1e-300, "max_steps": steps})
     scene["output"] = {"fields": False}
     timed_scene = os.path.join(args.out, "timed.json")
     json.dump(scene, open(timed_scene, "w"), indent=1)
-    timed = os.path.join(args.out, "demfem_timed")
-    run([args.demfem, "run", timed_scene, "--out", timed, "--quiet"], env=one_core)
-    dem_timed = json.load(open(os.path.join(timed, "summary.json")))["dem"]
-    assert dem_timed["steps"] == yade["steps"], (dem_timed["steps"], yade["steps"])
-
-    ratio = dem_timed["bond_steps_per_second"] / yade["bond_steps_per_second"]
+    rounds = []
+    for k in range(args.rounds):
+        timed = os.path.join(args.out, "demfem_timed")
+        run([args.demfem, "run", timed_scene, "--out", timed, "--quiet"], env=one_core)
+        d = json.load(open(os.path.join(timed, "summary.json")))["dem"]
+        assert d["steps"] == steps, (d["steps"], steps)
+        y_path = os.path.join(args.out, f"yade_timed_{k}.json")
+        run(["yade", "-n", "-x", "-j1", os.path.join(ROOT, "bench", "yade", "yade_ucs.py"),
+             converged, y_path, str(steps), str(steps)])
+        y = json.load(open(y_path))
+        rounds.append((d["bond_steps_per_second"], y["bond_steps_per_second"], d["solve_seconds"],
+                       y["wall_seconds"]))
+    ratios = sorted(a / b for a, b, _, _ in rounds)
+    ratio = ratios[len(ratios) // 2]
+    dem_timed = {"steps": steps}
     e_diff = yade["E_macro"] / dem["E_macro"] - 1
     lines = [
         "# demfem against YADE: throughput and E on the same bond network", "",
@@ -93,13 +108,15 @@ def main():
         f"{args.load_steps} steps and holds with local damping 0.7 until the out-of-balance ratio "
         "is below 1e-4; demfem uses its own ramp and damping.", "",
         "| | demfem | YADE |", "|---|---|---|",
-        f"| steps (throughput run) | {dem_timed['steps']} | {yade['steps']} |",
-        f"| bond-steps per second, one core | {dem_timed['bond_steps_per_second'] / 1e6:.2f} M | "
-        f"{yade['bond_steps_per_second'] / 1e6:.2f} M |",
-        f"| time for those steps | {dem_timed['solve_seconds']:.2f} s | {yade['wall_seconds']:.2f} s |",
         f"| E_macro at equilibrium | {dem['E_macro']:.6g} Pa ({dem['steps']} steps) | "
         f"{yade['E_macro']:.6g} Pa ({yade['steps']} steps) |", "",
-        f"**Throughput ratio: {ratio:.1f}× YADE per core** (target ≥ 20×). "
+        f"Throughput, {steps} steps each, in {len(rounds)} alternating rounds (the host's speed "
+        "drifts by tens of percent over minutes; alternating makes both codes see the same):", "",
+        "| round | demfem bond-steps/s | YADE bond-steps/s | demfem s | YADE s | ratio |",
+        "|---|---|---|---|---|---|"] + [
+        f"| {k + 1} | {a / 1e6:.2f} M | {b / 1e6:.2f} M | {c:.2f} | {w:.2f} | {a / b:.1f}× |"
+        for k, (a, b, c, w) in enumerate(rounds)] + ["",
+        f"**Throughput ratio (median): {ratio:.1f}× YADE per core** (target ≥ 20×). "
         f"**E_macro: YADE / demfem − 1 = {e_diff:+.2e}**: the same network gives the same "
         "modulus.", "",
     ]
