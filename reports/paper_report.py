@@ -37,8 +37,10 @@ def load_sweep(runs, name):
 
 
 def copy_pages(src, dst):
-    """Copies a run's or a sweep's report pages and figures (not its data) into dst."""
-    os.makedirs(dst, exist_ok=True)
+    """Copies a run's or a sweep's report pages and figures (not its data) into dst, replacing
+    what an earlier report left there."""
+    shutil.rmtree(dst, ignore_errors=True)
+    os.makedirs(dst)
     copied = 0
     for f in os.listdir(src):
         if f.endswith((".html", ".md", ".png", ".csv")) or f == "sweep.json":
