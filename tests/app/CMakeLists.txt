@@ -26,7 +26,8 @@ add_test(NAME app.unstable_is_reported
                  ${CMAKE_CURRENT_SOURCE_DIR}/unstable_nu05.json ${CMAKE_CURRENT_BINARY_DIR}/unstable)
 add_test(NAME app.sweep
          COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_sweep.py ${DEMFEM_EXE}
-                 ${CMAKE_CURRENT_SOURCE_DIR}/small_staggered.json ${CMAKE_CURRENT_BINARY_DIR}/sweep)
+                 ${CMAKE_CURRENT_SOURCE_DIR}/small_staggered.json ${CMAKE_CURRENT_BINARY_DIR}/sweep
+                 ${PROJECT_SOURCE_DIR}/scripts/check-report-browser)
 set_tests_properties(app.sweep PROPERTIES TIMEOUT 120)
 add_test(NAME app.help COMMAND ${DEMFEM_EXE} --help)
 set_tests_properties(app.unstable_is_reported app.help PROPERTIES TIMEOUT 120)

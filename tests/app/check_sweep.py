@@ -1,6 +1,7 @@
 """`demfem sweep` end to end: a 2 x 2 sweep (law x time-step factor) of a small cube runs every
 case, writes sweep.json and sweep.csv with one row per case whose figures equal the case's own
-summary.json; an unstable case is a row, not an error; a sweep with one bad case is refused
+summary.json; an unstable case is a row, not an error; `demfem report` draws its stability map
+and the page renders in headless Chromium; a sweep with one bad case is refused
 before anything runs, with one line naming the case and key, and writes nothing."""
 import csv
 import json
@@ -10,7 +11,7 @@ import subprocess
 import sys
 import tempfile
 
-exe, base_scene, out = sys.argv[1:4]
+exe, base_scene, out, checker = sys.argv[1:5]
 tmp = tempfile.mkdtemp()
 sweep = {
     "name": "tiny", "base": os.path.abspath(base_scene),
@@ -41,6 +42,15 @@ with open(os.path.join(out, "sweep.csv")) as f:
     lines = list(csv.DictReader(f))
 assert len(lines) == 4 and lines[0]["dem.law"] == "standard"
 assert float(lines[2]["dem.E_error"]) == rows[2]["dem.E_error"]
+
+# the sweep report: the stability map of this sweep renders in Chromium
+subprocess.run([exe, "report", out], check=True, stdout=subprocess.DEVNULL)
+page = os.path.join(out, "sweep.html")
+md = open(os.path.join(out, "sweep.md")).read()
+assert "stability_map.png" in md and "Pareto" in md, md[:500]
+res = subprocess.run([checker, page], capture_output=True, text=True)
+assert res.returncode == 0, res.stdout + res.stderr
+print(res.stdout.strip())
 
 # the grid follows the file's key order (first key slowest), not the alphabet
 order = {"name": "order", "base": os.path.abspath(base_scene),
