@@ -129,21 +129,24 @@ std::string file_fingerprint(const std::string& path) {
   return hex;
 }
 
+std::string percent(const json& row, const std::string& key) {
+  if (!row.contains(key) || !row[key].is_number()) return "n/a";
+  char text[32];
+  std::snprintf(text, sizeof text, "%+.2f %%", 100 * row[key].get<double>());
+  return text;
+}
+
 void print_comparison(const json& c) {
   if (c.contains("skipped")) {
     std::printf("compare: skipped: %s\n", c["skipped"].get<std::string>().c_str());
     return;
   }
-  auto pct = [](const json& v) {
-    return v.is_number() ? std::to_string(100 * v.get<double>()).substr(0, 6) + " %"
-                         : std::string("n/a");
-  };
   std::printf(
       "compare: displacement error L2 %s (interior %s), stress error L2 %s (interior %s), E vs "
       "FEM %s\n",
-      pct(c["displacement_error_l2"]).c_str(), pct(c["displacement_error_l2_interior"]).c_str(),
-      pct(c["stress_error_l2"]).c_str(), pct(c["stress_error_l2_interior"]).c_str(),
-      pct(c["E_error_vs_fem"]).c_str());
+      percent(c, "displacement_error_l2").c_str(),
+      percent(c, "displacement_error_l2_interior").c_str(), percent(c, "stress_error_l2").c_str(),
+      percent(c, "stress_error_l2_interior").c_str(), percent(c, "E_error_vs_fem").c_str());
 }
 
 json read_summary(const std::string& run_dir) {
@@ -282,13 +285,6 @@ int run_scene(const std::string& scene_path, const std::string& out_dir, Stages 
     std::printf("wrote %s/summary.json\n", out_dir.c_str());
   }
   return exit_ok;
-}
-
-std::string percent(const json& row, const std::string& key) {
-  if (!row.contains(key) || !row[key].is_number()) return "n/a";
-  char text[32];
-  std::snprintf(text, sizeof text, "%+.2f %%", 100 * row[key].get<double>());
-  return text;
 }
 
 // `demfem sweep SWEEP.json`: every case validated first, then run in order into

@@ -268,21 +268,10 @@ json run_areas_stage(const RunContext& ctx, const dem::Packing& packing) {
 
 namespace {
 
-std::vector<double> flatten(const std::vector<Vec3>& v) {
-  std::vector<double> out;
-  out.reserve(3 * v.size());
-  for (const Vec3& x : v) out.insert(out.end(), {x.x, x.y, x.z});
-  return out;
-}
 std::vector<double> flatten(const std::vector<SymTensor>& v) {
   std::vector<double> out;
   out.reserve(6 * v.size());
   for (const SymTensor& t : v) out.insert(out.end(), {t.xx, t.yy, t.zz, t.yz, t.xz, t.xy});
-  return out;
-}
-std::vector<Vec3> vectors(const std::vector<double>& d) {
-  std::vector<Vec3> out(d.size() / 3);
-  for (std::size_t i = 0; i < out.size(); ++i) out[i] = {d[3 * i], d[3 * i + 1], d[3 * i + 2]};
   return out;
 }
 std::vector<SymTensor> tensors(const std::vector<double>& d) {
@@ -322,7 +311,7 @@ dem::DemState load_checkpoint(const RunContext& ctx, const dem::UcsModel& model,
     throw FileError(path + ": the checkpoint belongs to another scene file");
   dem::DemState s = dem::initial_state(model);
   auto vec = [&](const char* name, std::vector<Vec3>& v) {
-    std::vector<Vec3> r = vectors(f.read_doubles(std::string("/") + name));
+    std::vector<Vec3> r = unflatten_vectors(f.read_doubles(std::string("/") + name));
     if (r.size() != v.size())
       throw FileError(path + ": /" + name + " has " + std::to_string(r.size()) +
                       " entries, the model " + std::to_string(v.size()));
@@ -626,12 +615,7 @@ json run_compare_stage(const std::string& run_dir, const Scene& scene, const jso
   const compare::DiscreteField dem = compare::read_discrete_field(dem_file);
   const compare::ContinuumField fem = compare::read_continuum_field(fem_file);
   compare::ComparisonOptions options;
-  {
-    const h5::File f(dem_file, h5::File::Mode::read);
-    const std::vector<double> box = f.read_attribute_doubles("/", "box");
-    if (box.size() != 3) throw FileError(dem_file + ": attribute box must hold 3 numbers");
-    options.box = {box[0], box[1], box[2]};
-  }
+  options.box = dem.box;
   options.interior_layers = scene.measure.interior_layers;
   const compare::FieldComparison c = compare::compare_fields(dem, fem, options);
   compare::write_comparison(run_dir, dem, fem, c, options.box);

@@ -14,6 +14,8 @@ import sys
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(ROOT, "reports"))
+from paper_tables import LAWS, PACKINGS, scene_name  # noqa: E402  (the 12 scenes, one list)
 
 
 def pct(x):
@@ -28,10 +30,10 @@ def main():
     os.makedirs(args.out, exist_ok=True)
     rows, total = [], 0.0
     commit = "unknown"
-    for packing in ["cartesian", "staggered", "random"]:
-        for nu in ["20", "35"]:
-            for law in ["standard", "improved"]:
-                name = f"{packing}_nu{nu}_{law}"
+    for packing in PACKINGS:
+        for nu in (0.2, 0.35):
+            for law in LAWS:
+                name = scene_name(packing, nu, law)
                 scene = json.load(open(os.path.join(ROOT, "scenes", "paper", name + ".json")))
                 scene["dem"]["solver"] = "static"
                 scene["output"] = {"fields": False}

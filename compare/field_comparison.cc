@@ -331,22 +331,30 @@ FieldComparison compare_fields(const DiscreteField& dem, const ContinuumField& f
 
 namespace {
 
+// Every field read is checked to be finite as it is read: a corrupt run directory is one line,
+// not NaN figures.
+std::vector<double> read_finite(const h5::File& f, const std::string& name) {
+  std::vector<double> v = f.read_doubles(name);
+  for (std::size_t i = 0; i < v.size(); ++i)
+    if (!std::isfinite(v[i]))
+      throw FileError(f.path() + ": " + name + " has a non-finite value at entry " +
+                      std::to_string(i));
+  return v;
+}
+
 std::vector<Vec3> read_vectors(const h5::File& f, const std::string& name, std::size_t rows) {
   const auto shape = f.shape(name);
   if (shape.size() != 2 || shape[1] != 3 || (rows != std::size_t(-1) && shape[0] != rows))
     throw FileError(f.path() + ": " + name + " must have shape (" +
                     (rows == std::size_t(-1) ? std::string("N") : std::to_string(rows)) + ", 3)");
-  const std::vector<double> v = f.read_doubles(name);
-  std::vector<Vec3> out(shape[0]);
-  for (std::size_t i = 0; i < out.size(); ++i) out[i] = {v[3 * i], v[3 * i + 1], v[3 * i + 2]};
-  return out;
+  return unflatten_vectors(read_finite(f, name));
 }
 
 std::vector<Tensor3> read_tensors(const h5::File& f, const std::string& name, std::size_t rows) {
   const auto shape = f.shape(name);
   if (shape.size() != 2 || shape[1] != 9 || shape[0] != rows)
     throw FileError(f.path() + ": " + name + " must have shape (" + std::to_string(rows) + ", 9)");
-  const std::vector<double> v = f.read_doubles(name);
+  const std::vector<double> v = read_finite(f, name);
   std::vector<Tensor3> out(rows);
   for (std::size_t i = 0; i < rows; ++i) std::copy(&v[9 * i], &v[9 * i] + 9, out[i].begin());
   return out;
@@ -356,13 +364,7 @@ std::vector<double> read_scalars(const h5::File& f, const std::string& name, std
   const auto shape = f.shape(name);
   if (shape.size() != 1 || shape[0] != rows)
     throw FileError(f.path() + ": " + name + " must have shape (" + std::to_string(rows) + ")");
-  return f.read_doubles(name);
-}
-
-void check_finite(const std::string& path, const std::string& name, const std::vector<double>& v) {
-  for (std::size_t i = 0; i < v.size(); ++i)
-    if (!std::isfinite(v[i]))
-      throw FileError(path + ": " + name + " has a non-finite value at entry " + std::to_string(i));
+  return read_finite(f, name);
 }
 
 }  // namespace
@@ -370,14 +372,14 @@ void check_finite(const std::string& path, const std::string& name, const std::v
 DiscreteField read_discrete_field(const std::string& dem_h5) {
   h5::File f(dem_h5, h5::File::Mode::read);
   DiscreteField d;
+  const std::vector<double> box = f.read_attribute_doubles("/", "box");
+  if (box.size() != 3) throw FileError(dem_h5 + ": attribute box must hold 3 numbers");
+  d.box = {box[0], box[1], box[2]};
   d.position = read_vectors(f, "/spheres/position", std::size_t(-1));
   const std::size_t n = d.position.size();
   d.displacement = read_vectors(f, "/spheres/displacement", n);
   d.stress = read_tensors(f, "/spheres/stress", n);
   d.radius = read_scalars(f, "/spheres/radius", n);
-  for (const char* name :
-       {"/spheres/position", "/spheres/displacement", "/spheres/stress", "/spheres/radius"})
-    check_finite(dem_h5, name, f.read_doubles(name));
   const auto pair_shape = f.shape("/bonds/pairs");
   if (pair_shape.size() != 2 || pair_shape[1] != 2)
     throw FileError(dem_h5 + ": /bonds/pairs must have shape (M, 2)");
@@ -392,7 +394,6 @@ DiscreteField read_discrete_field(const std::string& dem_h5) {
     d.bonds[b] = {i, j};
   }
   d.bond_nu = read_scalars(f, "/bonds/nu", nb);
-  check_finite(dem_h5, "/bonds/nu", d.bond_nu);
   const std::vector<double> inclined = read_scalars(f, "/bonds/inclined", nb);
   d.bond_inclined.resize(nb);
   for (std::size_t b = 0; b < nb; ++b) d.bond_inclined[b] = inclined[b] != 0;
@@ -407,20 +408,10 @@ ContinuumField read_continuum_field(const std::string& fem_h5) {
   c.displacement = read_vectors(f, "/points/displacement", n);
   c.strain = read_tensors(f, "/points/strain", n);
   c.stress = read_tensors(f, "/points/stress", n);
-  for (const char* name :
-       {"/points/position", "/points/displacement", "/points/strain", "/points/stress"})
-    check_finite(fem_h5, name, f.read_doubles(name));
   return c;
 }
 
 namespace {
-
-std::vector<double> flatten(const std::vector<Vec3>& v) {
-  std::vector<double> out(3 * v.size());
-  for (std::size_t i = 0; i < v.size(); ++i)
-    out[3 * i] = v[i].x, out[3 * i + 1] = v[i].y, out[3 * i + 2] = v[i].z;
-  return out;
-}
 
 std::vector<double> flatten(const std::vector<Tensor3>& v) {
   std::vector<double> out(9 * v.size());

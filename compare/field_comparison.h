@@ -23,6 +23,7 @@ struct DiscreteField {
   std::vector<std::array<std::int64_t, 2>> bonds;
   std::vector<double> bond_nu;
   std::vector<char> bond_inclined;
+  Vec3 box;  // the specimen box the DEM ran in (dem.h5 attribute `box`)
 };
 
 // What the FEM wrote at the same centres.

@@ -15,17 +15,6 @@ namespace {
 
 using u64 = std::uint64_t;
 
-std::vector<double> flatten(const std::vector<Vec3>& v) {
-  std::vector<double> out;
-  out.reserve(3 * v.size());
-  for (const Vec3& x : v) {
-    out.push_back(x.x);
-    out.push_back(x.y);
-    out.push_back(x.z);
-  }
-  return out;
-}
-
 std::vector<double> flatten(const std::vector<SymTensor>& v) {
   std::vector<double> out;
   out.reserve(9 * v.size());
@@ -80,9 +69,7 @@ Packing read_packing(const std::string& path) {
         throw FileError(path + ": attribute seed must be one non-negative integer");
       p.seed = u64(seed[0]);
     }
-    p.position.resize(shape[0]);
-    for (std::size_t s = 0; s < shape[0]; ++s)
-      p.position[s] = {xyz[3 * s], xyz[3 * s + 1], xyz[3 * s + 2]};
+    p.position = unflatten_vectors(xyz);
   } catch (const h5::Error& e) {
     throw FileError(e.what());
   }

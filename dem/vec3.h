@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cmath>
+#include <vector>
 
 namespace demfem {
 
@@ -48,6 +49,19 @@ inline Vec3 cross(Vec3 a, Vec3 b) {
 }
 inline double norm(Vec3 a) {
   return std::sqrt(dot(a, a));
+}
+
+// A field of vectors as the HDF5 files store it, (N, 3) doubles row-major, and back.
+inline std::vector<double> flatten(const std::vector<Vec3>& v) {
+  std::vector<double> out;
+  out.reserve(3 * v.size());
+  for (const Vec3& x : v) out.insert(out.end(), {x.x, x.y, x.z});
+  return out;
+}
+inline std::vector<Vec3> unflatten_vectors(const std::vector<double>& d) {
+  std::vector<Vec3> out(d.size() / 3);
+  for (std::size_t i = 0; i < out.size(); ++i) out[i] = {d[3 * i], d[3 * i + 1], d[3 * i + 2]};
+  return out;
 }
 
 // Symmetric 3x3 tensor stored as xx, yy, zz, yz, xz, xy (Voigt order).

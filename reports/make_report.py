@@ -18,10 +18,8 @@ The HTML is self-contained (inline CSS, no external resources) apart from the PN
 references by relative path. report.md and report.html are written atomically.
 Exit status 1 with one line `make_report: error: ...` if RUN_DIR or summary.json is unusable.
 """
-import json
 import math
 import os
-import sys
 
 import h5py
 import matplotlib
@@ -31,8 +29,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import EllipseCollection  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
-from report_html import (WIDTH_IN, Document, is_num, pct, save_png, val,  # noqa: E402
-                         write_atomic)
+from report_html import (WIDTH_IN, Document, ReportError, is_num, pct, read_json_in,  # noqa: E402
+                         run_report, save_png, val, write_report)
 
 MAGNIFIED_FRACTION = 0.08  # max displacement drawn as this fraction of the box
 FIGURE_FILES = ("deformed_shape.png", "poisson_field.png", "field_errors.png",
@@ -51,10 +49,6 @@ COMPARE_DATASETS = (
        for k in ("distance", "count", "strain_zz_ratio", "stress_zz_ratio", "strain_error",
                  "stress_error", "displacement_error")])
 DEM_NU_KEYS = ("position", "nu", "bond_nu", "inclined")  # dem.h5 fallback for the ν figure
-
-
-class ReportError(Exception):
-    """A problem with the run directory that stops the report (exit 1)."""
 
 
 # ----------------------------------------------------------------------------------------------
@@ -92,16 +86,7 @@ class Run:
 
     def __init__(self, path):
         self.path = path
-        if not os.path.isdir(path):
-            raise ReportError(f"run directory {path} does not exist")
-        spath = os.path.join(path, "summary.json")
-        if not os.path.isfile(spath):
-            raise ReportError(f"{spath} is missing")
-        try:
-            with open(spath) as f:
-                self.summary = json.load(f)
-        except (OSError, ValueError) as e:
-            raise ReportError(f"{spath} is unreadable: {e}") from None
+        spath, self.summary = read_json_in(path, "summary.json", "run")
         s = self.summary
         for keys in [("demfem", "scene_file"), ("demfem", "commit"), ("demfem", "scene"),
                      ("demfem", "scene", "material", "E"), ("demfem", "scene", "material", "nu")]:
@@ -722,18 +707,7 @@ def main(argv):
     section_figures(doc, run)
     section_missing(doc, run)
     section_reproduce(doc, run)
-    md, htm = os.path.join(run.path, "report.md"), os.path.join(run.path, "report.html")
-    try:
-        write_atomic(md, doc.markdown())
-        write_atomic(htm, doc.html(f"UCS verification: {run.scene.get('name', '')}"))
-    except OSError as e:
-        raise ReportError(f"cannot write the report in {run.path}: {e}") from None
-    print(f"wrote {htm} and {md} ({doc.figures} figures)")
-
+    write_report(doc, run.path, "report", f"UCS verification: {run.scene.get('name', '')}")
 
 if __name__ == "__main__":
-    try:
-        main(sys.argv)
-    except ReportError as e:
-        print(f"make_report: error: {e}", file=sys.stderr)
-        sys.exit(1)
+    run_report(main, "make_report")

@@ -100,6 +100,7 @@ def main():
     ap.add_argument("--jobs", type=int, default=2,
                     help="runs at a time (each with one OpenMP thread when more than one)")
     args = ap.parse_args()
+    start = time.time()
     # Each scene three ways: as given (α areas); on the exact power-diagram areas; and on exact
     # cells solved statically (bonds = power-diagram faces, exact areas, the law's fixed point by
     # GMRES).
@@ -150,6 +151,7 @@ def main():
         }
         rows.append(row)
     write(rows, args.out)
+    print(f"paper_tables: {len(jobs)} runs in {(time.time() - start) / 60:.1f} min", file=sys.stderr)
 
 
 def write(rows, out):

@@ -4,9 +4,11 @@ the document model rendered both as Markdown and as self-contained HTML (inline 
 atomic writes of text files and PNG figures.
 """
 import html
+import json
 import math
 import os
 import re
+import sys
 import tempfile
 
 import matplotlib
@@ -235,3 +237,45 @@ def save_png(fig, directory, name):
         if os.path.exists(tmp):
             os.remove(tmp)
     return name
+
+
+# ----------------------------------------------------------------------------------------------
+# The reports' shared frame: input, output, errors
+
+class ReportError(Exception):
+    """A problem with the run or sweep directory that stops the report (exit 1)."""
+
+
+def read_json_in(directory, name, what):
+    """directory/name as JSON; ReportError naming the file when either is missing or unreadable.
+    Returns (path, data)."""
+    if not os.path.isdir(directory):
+        raise ReportError(f"{what} directory {directory} does not exist")
+    path = os.path.join(directory, name)
+    if not os.path.isfile(path):
+        raise ReportError(f"{path} is missing")
+    try:
+        with open(path, encoding="utf-8") as f:
+            return path, json.load(f)
+    except (OSError, ValueError) as e:
+        raise ReportError(f"{path} is unreadable: {e}") from None
+
+
+def write_report(doc, directory, stem, title):
+    """directory/stem.md and directory/stem.html, atomically; prints what it wrote."""
+    md, htm = os.path.join(directory, stem + ".md"), os.path.join(directory, stem + ".html")
+    try:
+        write_atomic(md, doc.markdown())
+        write_atomic(htm, doc.html(title))
+    except OSError as e:
+        raise ReportError(f"cannot write the report in {directory}: {e}") from None
+    print(f"wrote {htm} and {md} ({doc.figures} figures)")
+
+
+def run_report(main, program):
+    """Runs main(sys.argv); a ReportError is one line `PROGRAM: error: ...` and exit 1."""
+    try:
+        main(sys.argv)
+    except ReportError as e:
+        print(f"{program}: error: {e}", file=sys.stderr)
+        sys.exit(1)

@@ -40,7 +40,6 @@ import ast
 import json
 import math
 import os
-import sys
 
 import matplotlib
 
@@ -48,7 +47,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter  # noqa: E402
-from report_html import WIDTH_IN, Document, is_num, pct, save_png, val, write_atomic  # noqa: E402
+from report_html import (WIDTH_IN, Document, ReportError, is_num, pct, read_json_in,  # noqa: E402
+                         run_report, save_png, val, write_report)
 
 FIGURE_FILES = ("speed_accuracy.png", "fem_convergence.png", "stability_map.png",
                 "stability_gain.png", "stability_errors.png", "cases.png")
@@ -72,10 +72,6 @@ LABEL_ALL_POINTS = 30  # label every point up to this many; beyond it only the P
 MAX_VARIED_COLUMNS = 6  # more varied keys than this: one "values" column in the case table
 # numpy names an expression may use besides its ufuncs (np.sqrt, np.abs, np.minimum, ...)
 NP_EXTRA = {"pi", "e", "inf", "where", "clip", "full_like", "ones_like", "zeros_like"}
-
-
-class ReportError(Exception):
-    """A problem with the sweep directory or its report keys that stops the report (exit 1)."""
 
 
 # ----------------------------------------------------------------------------------------------
@@ -134,16 +130,7 @@ class Sweep:
 
     def __init__(self, path):
         self.path = path
-        if not os.path.isdir(path):
-            raise ReportError(f"sweep directory {path} does not exist")
-        spath = os.path.join(path, "sweep.json")
-        if not os.path.isfile(spath):
-            raise ReportError(f"{spath} is missing")
-        try:
-            with open(spath, encoding="utf-8") as f:
-                d = json.load(f)
-        except (OSError, ValueError) as e:
-            raise ReportError(f"{spath} is unreadable: {e}") from None
+        spath, d = read_json_in(path, "sweep.json", "sweep")
         if not isinstance(d, dict):
             raise ReportError(f"{spath} is not a JSON object")
         rows = d.get("rows")
@@ -1064,18 +1051,7 @@ def main(argv):
         p = os.path.join(sw.path, name)
         if name not in made and os.path.exists(p):
             os.remove(p)
-    md, htm = os.path.join(sw.path, "sweep.md"), os.path.join(sw.path, "sweep.html")
-    try:
-        write_atomic(md, doc.markdown())
-        write_atomic(htm, doc.html(f"Sweep: {sw.name}"))
-    except OSError as e:
-        raise ReportError(f"cannot write the report in {sw.path}: {e}") from None
-    print(f"wrote {htm} and {md} ({doc.figures} figures)")
-
+    write_report(doc, sw.path, "sweep", f"Sweep: {sw.name}")
 
 if __name__ == "__main__":
-    try:
-        main(sys.argv)
-    except ReportError as e:
-        print(f"sweep_report: error: {e}", file=sys.stderr)
-        sys.exit(1)
+    run_report(main, "sweep_report")
