@@ -411,10 +411,17 @@ json run_dem_stage(const RunContext& ctx, const dem::Packing& packing, dem::Bond
     so.strain = s.load.strain;
     so.tolerance = s.dem.static_tolerance;
     so.max_iterations = int(s.dem.static_max_iterations);
+    so.spring_solver = s.dem.static_spring_solver == "direct" ? dem::SpringSolverKind::direct
+                       : s.dem.static_spring_solver == "multigrid"
+                           ? dem::SpringSolverKind::multigrid
+                           : dem::SpringSolverKind::automatic;
+    so.gain = s.dem.static_gain == "always"  ? dem::GainEstimate::always
+              : s.dem.static_gain == "never" ? dem::GainEstimate::never
+                                             : dem::GainEstimate::automatic;
     dem::StaticResult r;
     try {
       r = dem::run_ucs_static(model, so);
-    } catch (const std::invalid_argument& e) {
+    } catch (const std::exception& e) {  // a singular network, a failed multigrid solve
       throw SolverError(std::string("dem.solver = \"static\": ") + e.what());
     }
     j["converged"] = r.converged;
@@ -425,6 +432,13 @@ json run_dem_stage(const RunContext& ctx, const dem::Packing& packing, dem::Bond
     j["static_matrix_nonzeros"] = r.matrix_nonzeros;
     j["static_factor_nonzeros"] = r.factor_nonzeros;
     j["static_factor_flops"] = r.factor_flops;
+    j["static_spring_solver"] = r.spring_solver;
+    j["static_multigrid_levels"] = r.multigrid_levels;
+    j["static_multigrid_complexity"] = r.multigrid_complexity;
+    j["static_spring_solves"] = r.spring_solves;
+    j["static_cg_iterations"] = r.cg_iterations;
+    j["static_gmres_seconds"] = r.solve_seconds;
+    j["static_gain_seconds"] = r.gain_seconds;
     j["feedback_gain"] = r.feedback_gain >= 0 ? finite_or_null(r.feedback_gain) : json(nullptr);
     j["feedback_gain_converged"] = r.feedback_gain_converged;
     j["unbalanced_ratio"] = finite_or_null(r.unbalanced_ratio);

@@ -155,6 +155,9 @@ Scene parse_scene(const nlohmann::json& json, const std::string& source_path) {
     d.static_max_iterations = r.integer("static_max_iterations", 2000);
     JsonReader::require(d.static_max_iterations > 0, r.key_path("static_max_iterations"),
                         "must be > 0, got " + std::to_string(d.static_max_iterations));
+    d.static_spring_solver =
+        r.choice("static_spring_solver", {"auto", "direct", "multigrid"}, "auto");
+    d.static_gain = r.choice("static_gain", {"auto", "always", "never"}, "auto");
     d.mass = r.choice("mass", {"sphere", "representative"}, "sphere");
     d.mass_scaling = r.number("mass_scaling", 1.0);
     positive(r, "mass_scaling", d.mass_scaling);

@@ -52,7 +52,9 @@ struct Scene {
     std::string solver = "explicit";  // explicit | static
     double static_tolerance = 1e-10;  // static: GMRES relative residual
     long static_max_iterations = 2000;
-    std::string mass = "sphere";  // sphere | representative
+    std::string static_spring_solver = "auto";  // auto | direct | multigrid
+    std::string static_gain = "auto";           // auto | always | never
+    std::string mass = "sphere";                // sphere | representative
     double mass_scaling = 1.0;
     double time_step_factor = 0.3, damping_ratio = 1.0, ramp_periods = 1.0;
     double tolerance = 1e-6;

@@ -10,9 +10,11 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <memory>
 #include <stdexcept>
 
 #include "dem/contact_law.h"
+#include "dem/multigrid.h"
 
 namespace demfem::dem {
 
@@ -62,15 +64,24 @@ class LinearNetwork {
   Vec3 normal(std::size_t bond) const { return normal_[bond]; }
   long dof(std::size_t sphere, int component) const { return dof_[3 * sphere + component]; }
 
-  // Full displacement field: the free values (in metres) plus the prescribed platen motion.
-  std::vector<Vec3> displacements(const Vector& free) const {
+  // Full displacement field: the free values (in metres) plus the prescribed platen motion, or
+  // zero on the supports (`with_supports` false: the linear part of the map).
+  std::vector<Vec3> displacements(const Vector& free, bool with_supports = true) const {
     std::vector<Vec3> u(model_.spheres());
     for (std::size_t i = 0; i < u.size(); ++i)
       for (int c = 0; c < 3; ++c) {
         const long d = dof_[3 * i + c];
-        u[i][c] = d >= 0 ? free(d) : prescribed_[3 * i + c];
+        u[i][c] = d >= 0 ? free(d) : with_supports ? prescribed_[3 * i + c] : 0.0;
       }
     return u;
+  }
+
+  // The displacement component (0, 1, 2) of each free DOF, for the multigrid's aggregation.
+  std::vector<int> components() const {
+    std::vector<int> c(static_cast<std::size_t>(free_count_));
+    for (std::size_t d = 0; d < dof_.size(); ++d)
+      if (dof_[d] >= 0) c[std::size_t(dof_[d])] = int(d % 3);
+    return c;
   }
 
   // The spring stiffness (normal and tangential springs) on the free DOFs, lower triangle.
@@ -185,17 +196,77 @@ class LinearNetwork {
   long free_count_ = 0;
 };
 
+// K u = f on the free DOFs, by the factor or by multigrid-preconditioned CG.
+class SpringSolver {
+ public:
+  SpringSolver(const Eigen::SparseMatrix<double>& K, const std::vector<int>& component,
+               const MultigridOptions* multigrid) {
+    if (multigrid) {
+      multigrid_ = std::make_unique<MultigridSolver>(K, component, *multigrid);
+      return;
+    }
+    factor_ = std::make_unique<SpringFactor>();
+#ifdef DEMFEM_HAVE_CHOLMOD
+    factor_->cholmod().print = 0;  // a singular network is reported below, in one line
+#endif
+    factor_->compute(K);
+    if (factor_->info() != Eigen::Success)
+      throw std::invalid_argument(
+          "the spring network is singular: some spheres or clusters are held by no bond");
+  }
+
+  bool multigrid() const {
+    return bool(multigrid_);
+  }
+  const MultigridSolver& hierarchy() const {
+    return *multigrid_;
+  }
+  SpringFactor& factor() const {
+    return *factor_;
+  }
+  long solves() const {
+    return solves_;
+  }
+  long cg_iterations() const {
+    return cg_iterations_;
+  }
+
+  // `tolerance`: relative residual of the CG solve (the factor is exact).
+  Vector solve(const Vector& rhs, double tolerance) const {
+    ++solves_;
+    if (!multigrid_) return factor_->solve(rhs);
+    Vector u = Vector::Zero(rhs.size());
+    const CgOutcome o = multigrid_->solve(rhs, u, tolerance, 1000);
+    cg_iterations_ += o.iterations;
+    if (!o.converged) {
+      char text[160];
+      std::snprintf(text, sizeof text,
+                    "multigrid CG on the spring network reached %.3g after %d iterations "
+                    "(tolerance %.3g)",
+                    o.residual, o.iterations, tolerance);
+      throw std::runtime_error(text);
+    }
+    return u;
+  }
+
+ private:
+  std::unique_ptr<SpringFactor> factor_;
+  std::unique_ptr<MultigridSolver> multigrid_;
+  mutable long solves_ = 0, cg_iterations_ = 0;
+};
+
 // The fixed-point unknowns x = (u_free / u_scale, σ / σ_scale): both of order one, so that the
 // Krylov solver weighs displacements and stresses alike.
 class FixedPointMap {
  public:
-  FixedPointMap(const UcsModel& model, const LinearNetwork& net, const SpringFactor& springs,
+  FixedPointMap(const UcsModel& model, const LinearNetwork& net, const SpringSolver& springs,
                 double strain)
       : model_(model), net_(net), springs_(springs) {
     const Vec3 L = model.packing.box.size;
     u_scale_ = std::max(strain, 1e-12) * std::max({L.x, L.y, L.z});
     s_scale_ = std::max(strain, 1e-12) * model.material.E;
     prescribed_only_ = net.displacements(Vector::Zero(net.free_count()));
+    at_rest_.assign(model.spheres(), Vec3{});
   }
 
   long size() const { return net_.free_count() + 6 * long(model_.spheres()); }
@@ -214,20 +285,30 @@ class FixedPointMap {
     return s;
   }
 
+  // The spring solves' relative tolerance (multigrid; the factor is exact).
+  void set_solve_tolerance(double tolerance) { solve_tolerance_ = tolerance; }
+
   // One implicit update: springs at the new displacements, extra terms from x's state.
-  Vector operator()(const Vector& x) const {
-    const std::vector<Vec3> lag_u = displacements(x);
+  Vector operator()(const Vector& x) const { return update(x, true); }
+  // Its linear part, map(y) − map(0), computed as such (supports at rest) so that an inexact
+  // solve is accurate relative to this part itself.
+  Vector linear(const Vector& y) const { return update(y, false); }
+
+ private:
+  Vector update(const Vector& x, bool with_supports) const {
+    const std::vector<Vec3> lag_u =
+        net_.displacements(u_scale_ * x.head(net_.free_count()), with_supports);
     const std::vector<SymTensor> lag_stress = stresses(x);
     // Forces with the free displacements at zero: the prescribed motion and the extra terms.
-    net_.forces(prescribed_only_, lag_stress, lag_u, force_, sum_);
+    net_.forces(with_supports ? prescribed_only_ : at_rest_, lag_stress, lag_u, force_, sum_);
     Vector rhs(net_.free_count());
     for (std::size_t i = 0; i < model_.spheres(); ++i)
       for (int c = 0; c < 3; ++c)
         if (const long d = net_.dof(i, c); d >= 0) rhs(d) = force_[i][c];
-    const Vector u_free = springs_.solve(rhs);
+    const Vector u_free = springs_.solve(rhs, solve_tolerance_);
     Vector out(size());
     out.head(net_.free_count()) = (1.0 / u_scale_) * u_free;
-    net_.forces(net_.displacements(u_free), lag_stress, lag_u, force_, sum_);
+    net_.forces(net_.displacements(u_free, with_supports), lag_stress, lag_u, force_, sum_);
     const long o = net_.free_count();
     for (std::size_t i = 0; i < model_.spheres(); ++i) {
       const SymTensor s = sphere_stress(model_, i, sum_[i]);
@@ -237,12 +318,13 @@ class FixedPointMap {
     return out;
   }
 
- private:
   const UcsModel& model_;
   const LinearNetwork& net_;
-  const SpringFactor& springs_;
+  const SpringSolver& springs_;
   double u_scale_ = 1, s_scale_ = 1;
+  double solve_tolerance_ = 1e-12;
   std::vector<Vec3> prescribed_only_;  // the platen motion with every free DOF at zero
+  std::vector<Vec3> at_rest_;          // every sphere at rest
   mutable std::vector<Vec3> force_;
   mutable std::vector<SymTensor> sum_;
 };
@@ -341,26 +423,30 @@ StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options)
   const LinearNetwork net(model, options.strain);
   const Eigen::SparseMatrix<double> K = net.stiffness();
   r.matrix_nonzeros = K.nonZeros();
-  SpringFactor springs;
-#ifdef DEMFEM_HAVE_CHOLMOD
-  springs.cholmod().print = 0;  // a singular network is reported below, in one line
-#endif
-  springs.compute(K);
-  if (springs.info() != Eigen::Success)
-    throw std::invalid_argument(
-        "the spring network is singular: some spheres or clusters are held by no bond");
+  const bool multigrid = options.spring_solver == SpringSolverKind::multigrid ||
+                         (options.spring_solver == SpringSolverKind::automatic &&
+                          net.free_count() > options.multigrid_above_unknowns);
+  const SpringSolver springs(K, net.components(), multigrid ? &options.multigrid : nullptr);
   r.factor_seconds = seconds_since(start);
+  r.spring_solver = multigrid ? "multigrid" : "direct";
+  if (multigrid) {
+    r.multigrid_levels = springs.hierarchy().levels();
+    r.multigrid_complexity = springs.hierarchy().operator_complexity();
+  }
 #ifdef DEMFEM_HAVE_CHOLMOD
-  r.factor_nonzeros = springs.cholmod().lnz;
-  r.factor_flops = springs.cholmod().fl;
+  if (!multigrid) {
+    r.factor_nonzeros = springs.factor().cholmod().lnz;
+    r.factor_flops = springs.factor().cholmod().fl;
+  }
 #endif
 
-  const FixedPointMap map(model, net, springs, options.strain);
+  FixedPointMap map(model, net, springs, options.strain);
+  // GMRES needs each solve well below its own tolerance; the gain only to about 1e-3.
+  map.set_solve_tolerance(std::clamp(1e-2 * options.tolerance, 1e-14, 1e-8));
   r.equations = map.size();
   const Vector zero = Vector::Zero(map.size());
   const Vector b = map(zero);  // the affine part of the map
-  auto linear_part = [&](const Vector& y) -> Vector { return map(y) - b; };
-  auto apply = [&](const Vector& y) -> Vector { return y - linear_part(y); };
+  auto apply = [&](const Vector& y) -> Vector { return y - map.linear(y); };
 
   const auto solve_start = Clock::now();
   Vector x = b;  // one plain update from rest: exact for the standard law
@@ -373,8 +459,13 @@ StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options)
 
   // Gain of the lagged update: the growth factor per update of its dominant mode, from the
   // geometric mean of the last ten power iterations (robust to a complex pair).
-  if (options.gain_iterations > 0 &&
+  const bool estimate_gain =
+      options.gain == GainEstimate::always ||
+      (options.gain == GainEstimate::automatic && (!multigrid || !r.converged));
+  if (options.gain_iterations > 0 && estimate_gain &&
       (model.options.law.poisson_term || model.options.law.shear_term)) {
+    const auto gain_start = Clock::now();
+    map.set_solve_tolerance(1e-6);
     Vector v(map.size());
     for (long k = 0; k < v.size(); ++k) v(k) = std::sin(1.0 + 0.618 * double(k));  // deterministic
     v.normalize();
@@ -385,7 +476,7 @@ StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options)
       return s / 10;
     };
     for (int it = 0; it < options.gain_iterations; ++it) {
-      Vector w = linear_part(v);
+      Vector w = map.linear(v);
       const double norm = w.norm();
       growth.push_back(norm);
       if (norm == 0) break;
@@ -406,7 +497,10 @@ StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options)
       r.feedback_gain_converged =
           std::abs(log_sum - log_prev) / double(tail) < 0.01;  // under 1 % drift
     }
+    r.gain_seconds = seconds_since(gain_start);
   }
+  r.spring_solves = springs.solves();
+  r.cg_iterations = springs.cg_iterations();
   if (!r.converged) {
     char text[160];
     std::snprintf(

@@ -16,16 +16,29 @@
 #include <string>
 
 #include "dem/explicit_solver.h"
+#include "dem/multigrid.h"
 #include "dem/ucs_model.h"
 
 namespace demfem::dem {
+
+// How K u = f is solved: a Cholesky factor (exact, paid once, ~N^2 flops on a 3D network) or
+// multigrid-preconditioned CG (~N per solve, to a tolerance). `automatic` takes the factor up to
+// `multigrid_above_unknowns` free displacements.
+enum class SpringSolverKind { automatic, direct, multigrid };
+// When the feedback gain is estimated (each power iteration is one sparse solve): `automatic`
+// whenever the solves are cheap (the direct factor) and whenever GMRES fails, to say why.
+enum class GainEstimate { automatic, always, never };
 
 struct StaticOptions {
   double strain = 1e-4;       // imposed compressive strain ε_z (shortening positive)
   double tolerance = 1e-10;   // GMRES: relative residual of the fixed-point equations
   int max_iterations = 2000;  // GMRES iterations in all (each one costs one sparse solve)
   int restart = 60;           // Krylov vectors kept between restarts
-  int gain_iterations = 40;   // power iterations for the gain estimate (0: skip)
+  int gain_iterations = 40;   // power iterations for the gain estimate at most
+  GainEstimate gain = GainEstimate::automatic;
+  SpringSolverKind spring_solver = SpringSolverKind::automatic;
+  long multigrid_above_unknowns = 200'000;
+  MultigridOptions multigrid;
 };
 
 struct StaticResult {
@@ -39,7 +52,12 @@ struct StaticResult {
   long equations = 0;           // unknowns of the fixed point: free displacements + 6 N stresses
   long matrix_nonzeros = 0;     // of the spring stiffness matrix (lower triangle)
   double factor_nonzeros = 0, factor_flops = 0;  // of its Cholesky factor (CHOLMOD; 0 otherwise)
-  double factor_seconds = 0, solve_seconds = 0, wall_seconds = 0;
+  std::string spring_solver;                     // "direct" or "multigrid"
+  int multigrid_levels = 0;
+  double multigrid_complexity = 0;            // Σ level nonzeros / nonzeros of K
+  long spring_solves = 0, cg_iterations = 0;  // multigrid: CG iterations over all solves
+  // factor_seconds: the spring solver's setup (the factor, or the multigrid hierarchy).
+  double factor_seconds = 0, solve_seconds = 0, gain_seconds = 0, wall_seconds = 0;
   std::string failure;  // why it did not converge, empty if it did
 };
 

@@ -1,0 +1,270 @@
+#include "dem/multigrid.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace demfem::dem {
+
+namespace {
+
+using Vector = Eigen::VectorXd;
+using RowMatrix = Eigen::SparseMatrix<double, Eigen::RowMajor>;
+
+// λmax of D^-1 A by power iteration from a deterministic start (approaches λmax from below).
+double largest_eigenvalue(const RowMatrix& A, const Vector& inverse_diagonal) {
+  Vector v(A.rows());
+  for (Eigen::Index k = 0; k < v.size(); ++k) v(k) = 1.0 + 0.5 * std::sin(0.7 + 1.3 * double(k));
+  Vector w(v.size());
+  v.normalize();
+  double lambda = 0;
+  for (int it = 0; it < 20; ++it) {
+    w.noalias() = A * v;
+    w = inverse_diagonal.cwiseProduct(w);
+    lambda = w.norm();
+    if (lambda == 0) break;
+    v = w / lambda;
+  }
+  return lambda;
+}
+
+struct Aggregation {
+  std::vector<int> of;  // aggregate of each unknown
+  int count = 0;
+  std::vector<int> size;
+};
+
+// Vaněk's three passes over the strong-connection graph: (1) an unknown whose strong neighbours
+// are all free seeds an aggregate with them; (2) what is left joins the aggregate it is most
+// strongly connected to; (3) the remainder forms aggregates with its remaining neighbours.
+Aggregation aggregate(const std::vector<std::vector<std::pair<int, double>>>& strong) {
+  const std::size_t n = strong.size();
+  Aggregation g;
+  g.of.assign(n, -1);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (g.of[i] >= 0 || strong[i].empty()) continue;
+    bool free = true;
+    for (const auto& [j, a] : strong[i]) free = free && g.of[j] < 0;
+    if (!free) continue;
+    g.of[i] = g.count;
+    for (const auto& [j, a] : strong[i]) g.of[j] = g.count;
+    ++g.count;
+  }
+  std::vector<int> joined(g.of);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (g.of[i] >= 0) continue;
+    double best = 0;
+    for (const auto& [j, a] : strong[i])
+      if (g.of[j] >= 0 && a > best) {
+        best = a;
+        joined[i] = g.of[j];
+      }
+  }
+  g.of = std::move(joined);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (g.of[i] >= 0) continue;
+    g.of[i] = g.count;
+    for (const auto& [j, a] : strong[i])
+      if (g.of[j] < 0) g.of[j] = g.count;
+    ++g.count;
+  }
+  g.size.assign(g.count, 0);
+  for (int a : g.of) ++g.size[a];
+  return g;
+}
+
+}  // namespace
+
+MultigridSolver::MultigridSolver(const Eigen::SparseMatrix<double>& lower,
+                                 const std::vector<int>& component, const MultigridOptions& options)
+    : options_(options) {
+  if (lower.rows() != lower.cols() || Eigen::Index(component.size()) != lower.rows())
+    throw std::invalid_argument("multigrid: matrix and component labels disagree in size");
+  RowMatrix A = lower.selfadjointView<Eigen::Lower>();
+  std::vector<int> comp = component;
+  for (int level = 0;; ++level) {
+    Level l;
+    l.A = std::move(A);
+    l.A.makeCompressed();
+    const Eigen::Index n = l.A.rows();
+    l.inverse_diagonal.resize(n);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const double d = l.A.coeff(i, i);  // once per row: the binary search is cheap here
+      if (!(d > 0)) throw std::invalid_argument("multigrid: the matrix is not positive definite");
+      l.inverse_diagonal(i) = 1.0 / d;
+    }
+    const bool last = n <= options_.coarsest_unknowns || level + 1 >= options_.max_levels;
+    if (last) {
+      coarsest_.compute(Eigen::SparseMatrix<double>(l.A));
+      if (coarsest_.info() != Eigen::Success)
+        throw std::invalid_argument("multigrid: the coarsest operator is not positive definite");
+      levels_.push_back(std::move(l));
+      break;
+    }
+    // The smoother's interval must cover the whole spectrum of D^-1 A (Chebyshev diverges
+    // above it): the Gershgorin bound, exact enough on diagonally dominant spring networks.
+    for (Eigen::Index i = 0; i < n; ++i) {
+      double row = 0;
+      for (RowMatrix::InnerIterator it(l.A, i); it; ++it) row += std::abs(it.value());
+      l.lambda_max = std::max(l.lambda_max, row * l.inverse_diagonal(i));
+    }
+    const Vector diagonal = l.A.diagonal();
+
+    // Strong connections within one component, and the filtered operator A_F: weak and
+    // cross-component entries lumped into the diagonal, so that A_F keeps each component's
+    // constant in its kernel. Built row by row in place (the rows come in order).
+    std::vector<std::vector<std::pair<int, double>>> strong(n);
+    RowMatrix AF(n, n);
+    AF.reserve(l.A.nonZeros());
+    for (Eigen::Index i = 0; i < n; ++i) {
+      double lumped = 0;
+      for (RowMatrix::InnerIterator it(l.A, i); it; ++it) {
+        const Eigen::Index j = it.col();
+        const double a = it.value();
+        if (j != i && !(comp[j] == comp[i] &&
+                        std::abs(a) >= options_.strength * std::sqrt(diagonal(i) * diagonal(j))))
+          lumped += a;
+      }
+      AF.startVec(i);
+      for (RowMatrix::InnerIterator it(l.A, i); it; ++it) {
+        const Eigen::Index j = it.col();
+        const double a = it.value();
+        if (j == i) {
+          AF.insertBack(i, j) = a + lumped;
+        } else if (comp[j] == comp[i] &&
+                   std::abs(a) >= options_.strength * std::sqrt(diagonal(i) * diagonal(j))) {
+          AF.insertBack(i, j) = a;
+          strong[i].emplace_back(int(j), std::abs(a));
+        }
+      }
+    }
+    AF.finalize();
+    const Aggregation g = aggregate(strong);
+    if (g.count >= n || double(g.count) > 0.8 * double(n)) {  // no longer coarsening: stop here
+      coarsest_.compute(Eigen::SparseMatrix<double>(l.A));
+      if (coarsest_.info() != Eigen::Success)
+        throw std::invalid_argument("multigrid: the coarsest operator is not positive definite");
+      levels_.push_back(std::move(l));
+      break;
+    }
+    Vector inverse_filtered(n);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const double d = AF.coeff(i, i);
+      inverse_filtered(i) = d > 0 ? 1.0 / d : 0.0;
+    }
+    const double omega = 4.0 / (3.0 * largest_eigenvalue(AF, inverse_filtered));
+
+    // P = (I − ω D_F^-1 A_F) P_tent, P_tent(i, agg(i)) = 1 / sqrt(|agg|); each row's entries
+    // merged by aggregate.
+    l.P.resize(n, g.count);
+    l.P.reserve(AF.nonZeros());
+    std::vector<std::pair<int, double>> row;
+    for (Eigen::Index i = 0; i < n; ++i) {
+      row.clear();
+      row.emplace_back(g.of[i], 1.0 / std::sqrt(double(g.size[g.of[i]])));
+      for (RowMatrix::InnerIterator it(AF, i); it; ++it) {
+        const int a = g.of[it.col()];
+        row.emplace_back(a,
+                         -omega * inverse_filtered(i) * it.value() / std::sqrt(double(g.size[a])));
+      }
+      std::sort(row.begin(), row.end(),
+                [](const auto& x, const auto& y) { return x.first < y.first; });
+      l.P.startVec(i);
+      for (std::size_t k = 0; k < row.size();) {
+        double v = 0;
+        const int a = row[k].first;
+        for (; k < row.size() && row[k].first == a; ++k) v += row[k].second;
+        if (v != 0) l.P.insertBack(i, a) = v;
+      }
+    }
+    l.P.finalize();
+    l.R = l.P.transpose();
+    const RowMatrix AP = l.A * l.P;
+    A = l.R * AP;
+    std::vector<int> coarse_comp(g.count);
+    for (Eigen::Index i = 0; i < n; ++i) coarse_comp[g.of[i]] = comp[i];
+    comp = std::move(coarse_comp);
+    levels_.push_back(std::move(l));
+  }
+}
+
+double MultigridSolver::operator_complexity() const {
+  double sum = 0;
+  for (const Level& l : levels_) sum += double(l.A.nonZeros());
+  return sum / double(levels_.front().A.nonZeros());
+}
+
+// Chebyshev iteration on D^-1 A over [λmax / range, λmax] (Saad, Iterative Methods, Alg. 12.1):
+// damps the upper part of the spectrum, which the coarse levels cannot represent.
+void MultigridSolver::smooth(const Level& l, const Vector& b, Vector& x) const {
+  const double hi = l.lambda_max, lo = hi / options_.smoothing_range;
+  const double theta = 0.5 * (hi + lo), delta = 0.5 * (hi - lo), sigma = theta / delta;
+  Vector r = b - l.A * x;
+  Vector d = l.inverse_diagonal.cwiseProduct(r) / theta;
+  double rho_old = 1.0 / sigma;
+  for (int k = 1;; ++k) {
+    x += d;
+    if (k >= options_.smoothing_degree) break;
+    r.noalias() -= l.A * d;
+    const double rho = 1.0 / (2.0 * sigma - rho_old);
+    d = (rho * rho_old) * d + (2.0 * rho / delta) * l.inverse_diagonal.cwiseProduct(r);
+    rho_old = rho;
+  }
+}
+
+void MultigridSolver::vcycle(std::size_t level, const Vector& b, Vector& x) const {
+  const Level& l = levels_[level];
+  if (level + 1 == levels_.size()) {
+    x = coarsest_.solve(b);
+    return;
+  }
+  x.setZero(b.size());
+  smooth(l, b, x);
+  const Vector coarse_b = l.R * (b - l.A * x);
+  Vector coarse_x;
+  vcycle(level + 1, coarse_b, coarse_x);
+  x.noalias() += l.P * coarse_x;
+  smooth(l, b, x);
+}
+
+CgOutcome MultigridSolver::solve(const Vector& b, Vector& x, double tolerance,
+                                 int max_iterations) const {
+  CgOutcome out;
+  const RowMatrix& A = levels_.front().A;
+  const double bnorm = b.norm();
+  if (x.size() != b.size()) x.setZero(b.size());
+  if (bnorm == 0) {
+    x.setZero();
+    out.converged = true;
+    return out;
+  }
+  Vector r = b - A * x;
+  out.residual = r.norm() / bnorm;
+  if (out.residual <= tolerance) {
+    out.converged = true;
+    return out;
+  }
+  Vector z, p, q;
+  vcycle(0, r, z);
+  p = z;
+  double rz = r.dot(z);
+  while (out.iterations < max_iterations) {
+    ++out.iterations;
+    q.noalias() = A * p;
+    const double alpha = rz / p.dot(q);
+    x += alpha * p;
+    r -= alpha * q;
+    out.residual = r.norm() / bnorm;
+    if (out.residual <= tolerance) {
+      out.converged = true;
+      break;
+    }
+    vcycle(0, r, z);
+    const double rz_next = r.dot(z);
+    p = z + (rz_next / rz) * p;
+    rz = rz_next;
+  }
+  return out;
+}
+
+}  // namespace demfem::dem

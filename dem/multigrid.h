@@ -1,0 +1,70 @@
+// Smoothed-aggregation algebraic multigrid (Vaněk, Mandel & Brezina 1996) as the preconditioner
+// of conjugate gradients, for the static solver's spring stiffness K when a direct factor costs
+// more than the whole answer: the factor of a 3D network grows as N^2 in flops (the cartesian
+// 0.5 m cube: 1.9e11), one multigrid solve as N.
+//
+// The "unknown" approach of SA for systems: aggregates never mix displacement components, and the
+// near null space of each component is the constant (the springs resist rigid rotations, so the
+// translations are the only near-kernel). Chebyshev smoothing with the inverse diagonal, V-cycle,
+// a direct solve on the coarsest level. Every operation is a row-wise product or a serial
+// reduction, so the result does not depend on the thread count.
+#pragma once
+
+#include <Eigen/Sparse>
+#include <Eigen/SparseCholesky>
+#include <vector>
+
+namespace demfem::dem {
+
+struct MultigridOptions {
+  // |a_ij| >= strength sqrt(a_ii a_jj): a strong connection. 0 (every same-component neighbour)
+  // measured best on the cartesian cube's spring matrix: 20 CG iterations to 1e-12 against 42
+  // at 0.08; at 0.25 the aggregates become lines along the stiff springs and the setup 6x dearer.
+  double strength = 0.0;
+  int smoothing_degree = 2;  // Chebyshev polynomial degree, before and after the coarse correction
+  double smoothing_range = 30;    // smoothed part of the spectrum: [λmax / range, λmax]
+  long coarsest_unknowns = 2000;  // solved directly
+  int max_levels = 25;
+};
+
+struct CgOutcome {
+  int iterations = 0;
+  double residual = 0;  // ||b - K x|| / ||b||
+  bool converged = false;
+};
+
+class MultigridSolver {
+ public:
+  // `lower`: the lower triangle of a symmetric positive definite matrix; `component[d]` the
+  // displacement component (0, 1, 2) of unknown d.
+  MultigridSolver(const Eigen::SparseMatrix<double>& lower, const std::vector<int>& component,
+                  const MultigridOptions& options = {});
+
+  // Preconditioned CG from the initial guess in x, to ||b - K x|| <= tolerance ||b||.
+  CgOutcome solve(const Eigen::VectorXd& b, Eigen::VectorXd& x, double tolerance,
+                  int max_iterations) const;
+
+  int levels() const { return int(levels_.size()); }
+  long unknowns(int level) const { return levels_[level].A.rows(); }
+  // Σ nonzeros over the levels / nonzeros of K: the memory and work of a V-cycle relative to one
+  // product with K.
+  double operator_complexity() const;
+
+ private:
+  using RowMatrix = Eigen::SparseMatrix<double, Eigen::RowMajor>;
+  struct Level {
+    RowMatrix A;     // this level's operator (full, symmetric)
+    RowMatrix P, R;  // prolongation from the next level and its transpose
+    Eigen::VectorXd inverse_diagonal;
+    double lambda_max = 0;  // of D^-1 A, estimated
+  };
+
+  void vcycle(std::size_t level, const Eigen::VectorXd& b, Eigen::VectorXd& x) const;
+  void smooth(const Level& l, const Eigen::VectorXd& b, Eigen::VectorXd& x) const;
+
+  MultigridOptions options_;
+  std::vector<Level> levels_;
+  Eigen::SimplicialLLT<Eigen::SparseMatrix<double>> coarsest_;
+};
+
+}  // namespace demfem::dem

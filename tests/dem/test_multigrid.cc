@@ -1,0 +1,165 @@
+// The smoothed-aggregation multigrid preconditioner of the static solver: against a direct
+// solve, thread-count independence, refusals; and the static solver run through it.
+#include <gtest/gtest.h>
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+#include <cmath>
+
+#include "dem/area_models.h"
+#include "dem/measure.h"
+#include "dem/multigrid.h"
+#include "dem/random_packing.h"
+#include "dem/static_solver.h"
+
+using namespace demfem;
+using namespace demfem::dem;
+
+namespace {
+
+// Springs of a cartesian n^3 lattice: component c's stiffness is kn along axis c, kt across
+// (the cartesian packing's decoupled blocks), anchored on the z = 0 and z = n-1 planes.
+Eigen::SparseMatrix<double> lattice_springs(int n, std::vector<int>& component) {
+  const double kn = 1.0, kt = 0.42;
+  auto id = [n](int c, int i, int j, int k) { return ((c * n + k) * n + j) * n + i; };
+  std::vector<Eigen::Triplet<double>> t;
+  component.assign(3 * n * n * n, 0);
+  for (int c = 0; c < 3; ++c)
+    for (int k = 0; k < n; ++k)
+      for (int j = 0; j < n; ++j)
+        for (int i = 0; i < n; ++i) {
+          const int a = id(c, i, j, k);
+          component[a] = c;
+          const double w[3] = {c == 0 ? kn : kt, c == 1 ? kn : kt, c == 2 ? kn : kt};
+          const int next[3] = {i + 1 < n ? id(c, i + 1, j, k) : -1,
+                               j + 1 < n ? id(c, i, j + 1, k) : -1,
+                               k + 1 < n ? id(c, i, j, k + 1) : -1};
+          const int coordinate[3] = {i, j, k};
+          double diagonal = (k == 0 || k == n - 1) ? w[2] : 0.0;  // the platen anchors
+          for (int axis = 0; axis < 3; ++axis) {
+            if (next[axis] >= 0) t.emplace_back(next[axis], a, -w[axis]);
+            diagonal += w[axis] * ((coordinate[axis] > 0) + (coordinate[axis] + 1 < n));
+          }
+          t.emplace_back(a, a, diagonal);
+        }
+  Eigen::SparseMatrix<double> K(3 * n * n * n, 3 * n * n * n);
+  K.setFromTriplets(t.begin(), t.end());
+  return K;
+}
+
+Eigen::VectorXd deterministic_rhs(Eigen::Index n) {
+  Eigen::VectorXd b(n);
+  for (Eigen::Index k = 0; k < n; ++k) b(k) = std::sin(0.3 + 2.1 * double(k));
+  return b;
+}
+
+}  // namespace
+
+TEST(Multigrid, SolvesTheLatticeSpringsLikeTheDirectFactor) {
+  std::vector<int> component;
+  const Eigen::SparseMatrix<double> K = lattice_springs(14, component);
+  const MultigridSolver mg(K, component);
+  ASSERT_GE(mg.levels(), 2);
+  EXPECT_LT(mg.unknowns(1), mg.unknowns(0) / 4);  // it coarsens
+  EXPECT_LT(mg.operator_complexity(), 2.0);
+  const Eigen::VectorXd b = deterministic_rhs(K.rows());
+  Eigen::VectorXd x;
+  const CgOutcome o = mg.solve(b, x, 1e-12, 200);
+  ASSERT_TRUE(o.converged);
+  // A multigrid preconditioner: the count does not grow like the lattice size (plain CG needs
+  // about 100 here).
+  EXPECT_LT(o.iterations, 30);
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower> direct(K);
+  const Eigen::VectorXd exact = direct.solve(b);
+  EXPECT_LT((x - exact).norm() / exact.norm(), 1e-9);
+  const Eigen::SparseMatrix<double> full = K.selfadjointView<Eigen::Lower>();
+  EXPECT_LT((b - full * x).norm() / b.norm(), 1e-12);
+}
+
+TEST(Multigrid, ResultDoesNotDependOnTheThreadCount) {
+#ifdef _OPENMP
+  std::vector<int> component;
+  const Eigen::SparseMatrix<double> K = lattice_springs(20, component);  // large enough to thread
+  const Eigen::VectorXd b = deterministic_rhs(K.rows());
+  Eigen::VectorXd x1, x2;
+  const int threads = omp_get_max_threads();
+  omp_set_num_threads(1);
+  const CgOutcome o1 = MultigridSolver(K, component).solve(b, x1, 1e-10, 200);
+  omp_set_num_threads(2);
+  const CgOutcome o2 = MultigridSolver(K, component).solve(b, x2, 1e-10, 200);
+  omp_set_num_threads(threads);
+  EXPECT_EQ(o1.iterations, o2.iterations);
+  EXPECT_TRUE((x1.array() == x2.array()).all());
+#else
+  GTEST_SKIP() << "built without OpenMP";
+#endif
+}
+
+TEST(Multigrid, RefusesAnUnknownWithoutStiffness) {
+  std::vector<int> component;
+  Eigen::SparseMatrix<double> K = lattice_springs(5, component);
+  K.coeffRef(7, 7) = 0.0;
+  EXPECT_THROW(MultigridSolver(K, component), std::invalid_argument);
+  component.pop_back();
+  EXPECT_THROW(MultigridSolver(lattice_springs(5, component), std::vector<int>(3)),
+               std::invalid_argument);
+}
+
+namespace {
+
+UcsModel improved_model(const Packing& p, double nu) {
+  const BondList b = find_bonds(p, 1e-6);
+  ModelOptions o;
+  return make_ucs_model(p, b, bond_areas(p, b, AreaOptions{}), Material{1e9, nu, 2500}, o);
+}
+
+void expect_multigrid_equals_direct(const UcsModel& m) {
+  StaticOptions direct, multigrid;
+  direct.spring_solver = SpringSolverKind::direct;
+  multigrid.spring_solver = SpringSolverKind::multigrid;
+  multigrid.gain = GainEstimate::always;
+  multigrid.multigrid.coarsest_unknowns = 100;  // a real hierarchy on these small models
+  const StaticResult a = run_ucs_static(m, direct), b = run_ucs_static(m, multigrid);
+  ASSERT_TRUE(a.converged) << a.failure;
+  ASSERT_TRUE(b.converged) << b.failure;
+  EXPECT_GE(b.multigrid_levels, 3);
+  EXPECT_EQ(a.spring_solver, "direct");
+  EXPECT_EQ(b.spring_solver, "multigrid");
+  EXPECT_GT(b.cg_iterations, 0);
+  MeasureOptions mo;
+  mo.strain = 1e-4;
+  const UcsMeasurements ma = measure_ucs(m, a.state, mo), mb = measure_ucs(m, b.state, mo);
+  EXPECT_NEAR(mb.E_macro / ma.E_macro, 1.0, 1e-8);
+  EXPECT_NEAR(mb.nu_faces / ma.nu_faces, 1.0, 1e-7);
+  double diff = 0, norm = 0;
+  for (std::size_t i = 0; i < a.state.u.size(); ++i) {
+    diff += dot(a.state.u[i] - b.state.u[i], a.state.u[i] - b.state.u[i]);
+    norm += dot(a.state.u[i], a.state.u[i]);
+  }
+  EXPECT_LT(std::sqrt(diff / norm), 1e-8);
+  // The gain is the same property of the map whichever way its solves are done.
+  EXPECT_NEAR(b.feedback_gain, a.feedback_gain, 1e-3);
+}
+
+}  // namespace
+
+TEST(StaticMultigrid, EqualsTheDirectSolveOnTheLattices) {
+  expect_multigrid_equals_direct(
+      improved_model(cartesian_packing({{0.08, 0.08, 0.08}}, 0.01, 0.01), 0.3));
+  expect_multigrid_equals_direct(
+      improved_model(staggered_packing({{0.08, 0.08, 0.08}}, 0.01, 0.01), 0.2));
+}
+
+TEST(StaticMultigrid, EqualsTheDirectSolveOnARandomPacking) {
+  RandomPackingParameters rp;
+  rp.box = Box{{0.08, 0.08, 0.08}};
+  rp.mean_diameter = 0.01;
+  rp.seed = 3;
+  const Packing p = random_packing(rp);
+  const BondList b = find_bonds(p, 0.2);  // gaps up to a fifth of a radius: one connected piece
+  ModelOptions o;
+  o.law.poisson_term = o.law.shear_term = false;  // α areas on a random packing: no fixed point
+  expect_multigrid_equals_direct(
+      make_ucs_model(p, b, bond_areas(p, b, AreaOptions{}), Material{1e9, 0.25, 2500}, o));
+}
