@@ -196,10 +196,11 @@ double MultigridSolver::operator_complexity() const {
 
 // Chebyshev iteration on D^-1 A over [λmax / range, λmax] (Saad, Iterative Methods, Alg. 12.1):
 // damps the upper part of the spectrum, which the coarse levels cannot represent.
-void MultigridSolver::smooth(const Level& l, const Vector& b, Vector& x) const {
+void MultigridSolver::smooth(const Level& l, const Vector& b, Vector& x, bool from_zero) const {
   const double hi = l.lambda_max, lo = hi / options_.smoothing_range;
   const double theta = 0.5 * (hi + lo), delta = 0.5 * (hi - lo), sigma = theta / delta;
-  Vector r = b - l.A * x;
+  Vector r = b;
+  if (!from_zero) r.noalias() -= l.A * x;
   Vector d = l.inverse_diagonal.cwiseProduct(r) / theta;
   double rho_old = 1.0 / sigma;
   for (int k = 1;; ++k) {
@@ -219,12 +220,12 @@ void MultigridSolver::vcycle(std::size_t level, const Vector& b, Vector& x) cons
     return;
   }
   x.setZero(b.size());
-  smooth(l, b, x);
+  smooth(l, b, x, true);
   const Vector coarse_b = l.R * (b - l.A * x);
   Vector coarse_x;
   vcycle(level + 1, coarse_b, coarse_x);
   x.noalias() += l.P * coarse_x;
-  smooth(l, b, x);
+  smooth(l, b, x, false);
 }
 
 CgOutcome MultigridSolver::solve(const Vector& b, Vector& x, double tolerance,

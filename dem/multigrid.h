@@ -60,7 +60,7 @@ class MultigridSolver {
   };
 
   void vcycle(std::size_t level, const Eigen::VectorXd& b, Eigen::VectorXd& x) const;
-  void smooth(const Level& l, const Eigen::VectorXd& b, Eigen::VectorXd& x) const;
+  void smooth(const Level& l, const Eigen::VectorXd& b, Eigen::VectorXd& x, bool from_zero) const;
 
   MultigridOptions options_;
   std::vector<Level> levels_;

@@ -37,7 +37,7 @@ struct StaticOptions {
   int gain_iterations = 40;   // power iterations for the gain estimate at most
   GainEstimate gain = GainEstimate::automatic;
   SpringSolverKind spring_solver = SpringSolverKind::automatic;
-  long multigrid_above_unknowns = 200'000;
+  long multigrid_above_unknowns = 50'000;
   MultigridOptions multigrid;
 };
 
