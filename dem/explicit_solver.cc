@@ -26,7 +26,13 @@ DemState initial_state(const UcsModel& model) {
   return s;
 }
 
-void evaluate_bond_forces(const UcsModel& model, DemState& state, double dt) {
+void sync_previous_spring(const UcsModel& model, DemState& state) {
+  for (std::size_t b = 0; b < model.bonds.size(); ++b)
+    state.previous_spring[b] = model.kt[b] * state.shear_displacement[b];
+}
+
+void evaluate_bond_forces(const UcsModel& model, DemState& state, double dt,
+                          bool store_bond_forces) {
   const long ns = long(model.spheres()), nb = long(model.bonds.size());
   const bool poisson = model.options.law.poisson_term;
   const bool shear = model.options.law.shear_term;
@@ -40,7 +46,8 @@ void evaluate_bond_forces(const UcsModel& model, DemState& state, double dt) {
   const double G = shear_modulus(model.material.E, nu);
   const auto* bi = model.bonds.i.data();
   const auto* bj = model.bonds.j.data();
-  state.bond_result.resize(std::size_t(nb));  // keeps its storage: no allocation per step
+  state.bond_result.resize(std::size_t(nb));          // keeps its storage: no allocation per step
+  const bool store = store_bond_forces || rotations;  // the moments need the tangential forces
 
   // Pass 1, over bonds: each bond's force from its two spheres' state; every write is the
   // bond's own, so the pass runs in parallel without races.
@@ -62,7 +69,8 @@ void evaluate_bond_forces(const UcsModel& model, DemState& state, double dt) {
     // Relative velocity of the contact point (j relative to i).
     Vec3 dv = state.v[j] - state.v[i];
     if (rotations) dv += cross(state.omega[j], -lj * n) - cross(state.omega[i], li * n);
-    Vec3 dt_shear = state.shear_displacement[b];
+    const Vec3 previous_shear = state.shear_displacement[b];
+    Vec3 dt_shear = previous_shear;
     dt_shear -= dot(dt_shear, n) * n;  // keep δ_t in the rotating tangent plane
     dt_shear += dt * (dv - dot(dv, n) * n);
     state.shear_displacement[b] = dt_shear;
@@ -72,15 +80,18 @@ void evaluate_bond_forces(const UcsModel& model, DemState& state, double dt) {
       ft = spring +
            strain_shear_correction(state.gradient[i], state.gradient[j], n, model.area[b], G);
     } else if (shear && extra) {
-      Vec3 previous = state.previous_spring[b];
+      // The previous step's spring force k_t δ_t, recomputed from δ_t (the same product it
+      // was, bit for bit) rather than stored: one array fewer to read and write per step.
+      Vec3 previous = model.kt[b] * previous_shear;
       previous -= dot(previous, n) * n;
       const Vec3 traction = tangential_traction(bond_stress, n);
       ft = bounded ? bounded_shear_force(spring, model.area[b], traction, previous)
                    : shear_force(spring, model.area[b], traction, previous);
     }
-    state.previous_spring[b] = spring;
-    state.normal_force[b] = fn;
-    state.tangential_force[b] = ft;
+    if (store) {
+      state.normal_force[b] = fn;
+      state.tangential_force[b] = ft;
+    }
     state.bond_result[b] = {ft - fn * n, n};  // force on i (−this on j), current normal
   }
 
@@ -218,14 +229,18 @@ ExplicitResult run_ucs_explicit(const UcsModel& model, const ExplicitOptions& op
   for (; step < options.max_steps; ++step) {
     if (checkpoints.save) {
       if (checkpoints.stop && *checkpoints.stop) {
+        sync_previous_spring(model, s);
         checkpoints.save(s, step);
         r.interrupted = true;
         break;
       }
-      if (checkpoints.interval > 0 && step > first_step && step % checkpoints.interval == 0)
+      if (checkpoints.interval > 0 && step > first_step && step % checkpoints.interval == 0) {
+        sync_previous_spring(model, s);
         checkpoints.save(s, step);
+      }
     }
-    evaluate_bond_forces(model, s, dt);
+    // The per-bond forces are only read by the convergence check: stored on its steps.
+    evaluate_bond_forces(model, s, dt, (step + 1) % options.check_interval == 0);
     const double t = step * dt;
     const double platen_velocity =
         platen_travel * (ramp(t + dt, r.ramp_time) - ramp(t, r.ramp_time)) / dt;
@@ -284,6 +299,7 @@ ExplicitResult run_ucs_explicit(const UcsModel& model, const ExplicitOptions& op
   r.ramp_finished = step * dt >= r.ramp_time;
   // Final force evaluation without moving (dt = 0): forces and stresses of the final state.
   if (r.stable && !r.interrupted) evaluate_bond_forces(model, s, 0.0);
+  sync_previous_spring(model, s);
   r.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   r.bond_steps_per_second =
       r.wall_seconds > 0 ? double(r.steps - first_step) * model.bonds.size() / r.wall_seconds : 0;

@@ -74,7 +74,14 @@ DemState initial_state(const UcsModel& model);
 // One force evaluation at the current displacements: bond forces with the lagged stress of the
 // previous evaluation (Eqs. 6, 18), then the new sphere stresses (Eqs. 10, 11). `dt` scales the
 // tangential displacement increment from the velocities.
-void evaluate_bond_forces(const UcsModel& model, DemState& state, double dt);
+// `store_bond_forces` false leaves normal_force and tangential_force as they were (they are
+// outputs and the convergence check's input, not state).
+void evaluate_bond_forces(const UcsModel& model, DemState& state, double dt,
+                          bool store_bond_forces = true);
+
+// previous_spring = k_t δ_t: the kernel recomputes it from δ_t; this fills the stored copy
+// (checkpoints, output) from the current δ_t.
+void sync_previous_spring(const UcsModel& model, DemState& state);
 
 // Mean net force over the free degrees of freedom / mean bond force: the stopping criterion.
 // Serial, in a fixed order, so that the stopping step does not depend on the thread count.
