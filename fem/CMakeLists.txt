@@ -14,7 +14,8 @@ target_include_directories(demfem_fem_parameters PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(demfem_fem_parameters PUBLIC demfem_common nlohmann_json::nlohmann_json)
 target_compile_options(demfem_fem_parameters PRIVATE ${DEMFEM_WARNINGS})
 
-add_library(demfem_fem STATIC ucs_fem.cc)
+# ucs_gmg.cc (the matrix-free multigrid solver) is separate so that the two compile in parallel.
+add_library(demfem_fem STATIC ucs_fem.cc ucs_gmg.cc)
 target_include_directories(demfem_fem PUBLIC ${PROJECT_SOURCE_DIR})
 # deal.II's own flags and libraries; its headers (and Trilinos') as SYSTEM so they do not warn.
 # Always the optimised library: the debug one (deal.ii.g) is ten times slower and its assertions

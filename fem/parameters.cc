@@ -30,7 +30,8 @@ const std::vector<std::string> known_keys = {"enabled",
                                              "refine_fraction",
                                              "max_dofs",
                                              "write_mesh_solution",
-                                             "verbose"};
+                                             "verbose",
+                                             "solver"};
 
 std::size_t edit_distance(const std::string& a, const std::string& b) {
   std::vector<std::size_t> row(b.size() + 1);
@@ -109,6 +110,27 @@ void validate(const FemParameters& p) {
   if (!(p.refine_fraction > 0 && p.refine_fraction <= 1))
     throw InputError("fem.refine_fraction", "must lie in (0, 1]");
   if (p.max_dofs < 1000) throw InputError("fem.max_dofs", "must be at least 1000");
+  if (p.solver != "auto" && p.solver != "amg" && p.solver != "gmg")
+    throw InputError("fem.solver", "must be \"auto\", \"amg\" or \"gmg\"");
+  if (p.solver == "gmg" && !gmg_applicable(p)) {
+    if (p.bonded_platens && p.adaptive)
+      throw InputError("fem.solver",
+                       "\"gmg\" needs a uniform mesh: set adaptive = false, or use \"amg\" for "
+                       "adaptive refinement");
+    throw InputError("fem.solver",
+                     "\"gmg\" does not support frictionless platens on the full box (the rollers "
+                     "pin single DoFs): set octant = true, or use \"amg\"");
+  }
+}
+
+bool gmg_applicable(const FemParameters& p) {
+  const bool uniform = !(p.bonded_platens && p.adaptive);  // frictionless scenes never refine
+  return uniform && (p.bonded_platens || p.octant);
+}
+
+std::string resolved_solver(const FemParameters& p) {
+  if (p.solver == "auto") return gmg_applicable(p) ? "gmg" : "amg";
+  return p.solver;
 }
 
 FemParameters fem_parameters_from_json(const nlohmann::json& section, std::array<double, 3> box,
@@ -158,6 +180,11 @@ FemParameters fem_parameters_from_json(const nlohmann::json& section, std::array
   p.verbose = get_bool(section, "verbose", p.verbose);
   p.amg_smoothed_aggregation =
       get_bool(section, "amg_smoothed_aggregation", p.amg_smoothed_aggregation);
+  if (section.contains("solver")) {
+    const auto& value = section.at("solver");
+    if (!value.is_string()) throw InputError("fem.solver", "must be \"auto\", \"amg\" or \"gmg\"");
+    p.solver = value.get<std::string>();
+  }
   // Range checks on the ranged integers before narrowing could wrap: re-read as long long.
   for (const char* key : {"degree", "initial_refinement", "max_cycles", "solver_max_iterations"})
     if (section.contains(key)) {

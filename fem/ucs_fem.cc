@@ -1,7 +1,8 @@
 // The deal.II solver behind fem/ucs_fem.h: linear elasticity on the specimen box (or one octant of
 // it) under displacement-controlled uniaxial compression. Tutorial shape (step-40 / step-8): a
 // problem class whose run() goes setup -> assemble -> solve -> postprocess, in an adaptive loop.
-// All deal.II code of demfem lives in this one translation unit (each one costs tens of seconds).
+// All deal.II code of demfem lives in this translation unit and in fem/ucs_gmg.cc, the matrix-free
+// multigrid solver (each one costs a minute or more to compile).
 #include <Epetra_MultiVector.h>
 #include <deal.II/base/index_set.h>
 #include <deal.II/base/mpi.h>
@@ -42,6 +43,7 @@
 #include "common/errors.h"
 #include "common/h5file.h"
 #include "fem/ucs_fem.h"
+#include "fem/ucs_gmg.h"
 
 namespace demfem::fem {
 namespace {
@@ -90,7 +92,12 @@ class UcsProblem {
       : comm_(MPI_COMM_WORLD),
         p_(parameters),
         points_(points),
-        triangulation_(comm_),
+        gmg_(resolved_solver(parameters) == "gmg"),
+        // Level DoFs for the multigrid solver only: they cost setup time and memory.
+        triangulation_(
+            comm_, Triangulation<dim>::none,
+            gmg_ ? parallel::distributed::Triangulation<dim>::construct_multigrid_hierarchy
+                 : parallel::distributed::Triangulation<dim>::default_setting),
         fe_(FE_Q<dim>(parameters.degree), dim),
         dof_handler_(triangulation_),
         mapping_(1) {
@@ -123,6 +130,7 @@ class UcsProblem {
   void constrain_rollers();
   void assemble_system();
   void solve();
+  void solve_multigrid();
   void postprocess(ConvergenceRow& row);
   void evaluate_at_points();
   void refine_mesh();
@@ -132,6 +140,8 @@ class UcsProblem {
   FemParameters p_;
   std::vector<std::array<double, 3>> points_;
   std::vector<MappedPoint> mapped_;
+  // The matrix-free geometric multigrid solver (fem/ucs_gmg.h), else AMG on the assembled matrix.
+  bool gmg_ = false;
   Point<dim> centre_, lo_, hi_;
   double lambda_ = 0, mu_ = 0;
 
@@ -143,6 +153,7 @@ class UcsProblem {
   AffineConstraints<double> constraints_;
   TrilinosWrappers::SparseMatrix matrix_;
   TrilinosWrappers::MPI::Vector rhs_, solution_, ghosted_;
+  std::unique_ptr<gmg::Solver> multigrid_;
 
   FemResult result_;
 };
@@ -237,6 +248,34 @@ void UcsProblem::setup_system() {
   }
   constraints_.close();
 
+  if (gmg_) {
+    // No matrix: the operator is applied cell by cell. Its setup (MatrixFree) replaces the
+    // sparsity pattern and the matrix allocation.
+    dof_handler_.distribute_mg_dofs();
+    gmg::Settings settings;
+    settings.comm = comm_;
+    settings.degree = p_.degree;
+    settings.lambda = lambda_;
+    settings.mu = mu_;
+    settings.tolerance = p_.solver_tolerance;
+    settings.max_iterations = p_.solver_max_iterations;
+    // The Dirichlet DoFs of the constraints above (the correction problem's are homogeneous).
+    const std::array<bool, dim> platen = {p_.bonded_platens, p_.bonded_platens, true};
+    settings.boundaries.push_back({z_hi, platen});
+    if (p_.octant) {
+      settings.boundaries.push_back({x_lo, {true, false, false}});
+      settings.boundaries.push_back({y_lo, {false, true, false}});
+      settings.boundaries.push_back({z_lo, {false, false, true}});
+    } else {
+      settings.boundaries.push_back({z_lo, platen});
+    }
+    multigrid_ = gmg::make_solver(settings);
+    multigrid_->setup(dof_handler_, mapping_, constraints_);
+    solution_.reinit(owned_, comm_);
+    ghosted_.reinit(owned_, relevant_, comm_);
+    return;
+  }
+
   // deal.II's own sparsity pattern, then one hand-over to Epetra (step-40): inserting into an
   // Epetra graph entry by entry is the slower path.
   DynamicSparsityPattern sparsity(relevant_);
@@ -250,6 +289,10 @@ void UcsProblem::setup_system() {
 
 void UcsProblem::assemble_system() {
   PhaseTimer timer(comm_, result_.assembly_seconds);
+  if (gmg_) {
+    multigrid_->assemble_rhs();  // -A u_D: the lifting of the platen displacement
+    return;
+  }
   const QGauss<dim> quadrature(fe_.degree + 1);
   FEValues<dim> fe_values(mapping_, fe_, quadrature, update_gradients | update_JxW_values);
   const unsigned int n = fe_.n_dofs_per_cell(), nq = quadrature.size();
@@ -307,7 +350,22 @@ void UcsProblem::assemble_system() {
   rhs_.compress(VectorOperation::add);
 }
 
+void UcsProblem::solve_multigrid() {
+  PhaseTimer timer(comm_, result_.solve_seconds);
+  const gmg::SolveReport report = multigrid_->solve(solution_);
+  result_.amg_setup_seconds += report.mg_setup_seconds;
+  result_.cg_iterations = report.iterations;
+  result_.cg_residual = report.residual;
+  multigrid_.reset();                  // the level operators are large; the active DoFHandler stays
+  constraints_.distribute(solution_);  // the platen values, and hanging nodes (none here)
+  ghosted_ = solution_;
+}
+
 void UcsProblem::solve() {
+  if (gmg_) {
+    solve_multigrid();
+    return;
+  }
   PhaseTimer timer(comm_, result_.solve_seconds);
   const double amg_start = now();
   // ML smoothed aggregation with the six rigid-body modes as its near null space (the three
@@ -542,6 +600,7 @@ void UcsProblem::write_output(const std::string& dir) {
 FemResult UcsProblem::run(const std::string& output_dir) {
   const double start = now();
   result_.n_ranks = static_cast<int>(Utilities::MPI::n_mpi_processes(comm_));
+  result_.solver = gmg_ ? "gmg" : "amg";
   {
     PhaseTimer timer(comm_, result_.setup_seconds);
     make_coarse_mesh();

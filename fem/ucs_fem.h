@@ -36,6 +36,10 @@ struct FemParameters {
   bool write_mesh_solution = true;        // fem_mesh.h5 + fem_mesh.xdmf when output_dir is given
   bool verbose = false;                   // one line per cycle on rank 0 (stdout)
   bool amg_smoothed_aggregation = false;  // ML smoothed (true) or plain (false) aggregation
+  // "amg": assembled Trilinos matrix, CG + ML AMG (every scene). "gmg": matrix-free geometric
+  // multigrid, CG + V-cycle (uniform meshes whose Dirichlet conditions are whole faces: bonded
+  // platens without adaptivity, or the octant). "auto": gmg where it applies, else amg.
+  std::string solver = "auto";
 };
 
 struct ConvergenceRow {
@@ -69,6 +73,7 @@ struct FemResult {
   int cg_iterations = 0;           // of the last solve
   double cg_residual = 0;          // final relative residual of the last solve
   int n_ranks = 1;
+  std::string solver;  // the one that ran: "amg" or "gmg"
 };
 
 // Solves the UCS problem and evaluates the field at `points` (given identically on every rank,
@@ -89,6 +94,13 @@ FemParameters fem_parameters_from_json(const nlohmann::json& fem_section, std::a
 
 // Checks the physical inputs and the options against each other; throws demfem::InputError.
 void validate(const FemParameters& parameters);
+
+// Whether the matrix-free multigrid solver supports the scene: a uniform mesh (no adaptivity) and
+// no single pinned DoFs (the full model's frictionless rollers).
+bool gmg_applicable(const FemParameters& parameters);
+
+// The solver that `parameters.solver` selects: "amg" or "gmg" ("auto" resolved).
+std::string resolved_solver(const FemParameters& parameters);
 
 // The exact frictionless solution (method notes §8) with this solver's roller convention:
 // u = (nu e (x - Lx/2), nu e (y - Ly/2), -e z).

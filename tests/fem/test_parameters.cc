@@ -38,6 +38,7 @@ TEST(Parameters, DefaultsAndSceneValues) {
   EXPECT_EQ(p.max_cycles, 8);
   EXPECT_FALSE(p.octant);
   EXPECT_EQ(p.solver_tolerance, 1e-12);
+  EXPECT_EQ(p.solver, "auto");
 }
 
 TEST(Parameters, EveryKeyIsRead) {
@@ -55,7 +56,8 @@ TEST(Parameters, EveryKeyIsRead) {
                         {"max_dofs", 100000},
                         {"write_mesh_solution", false},
                         {"verbose", true},
-                        {"amg_smoothed_aggregation", true}});
+                        {"amg_smoothed_aggregation", true},
+                        {"solver", "gmg"}});
   EXPECT_EQ(p.degree, 2);
   EXPECT_EQ(p.initial_refinement, 3);
   EXPECT_FALSE(p.adaptive);
@@ -70,6 +72,28 @@ TEST(Parameters, EveryKeyIsRead) {
   EXPECT_FALSE(p.write_mesh_solution);
   EXPECT_TRUE(p.verbose);
   EXPECT_TRUE(p.amg_smoothed_aggregation);
+  EXPECT_EQ(p.solver, "gmg");
+}
+
+TEST(Parameters, SolverChoice) {
+  EXPECT_EQ(parse({{"solver", "amg"}}).solver, "amg");
+  EXPECT_EQ(parse({{"solver", "auto"}}).solver, "auto");
+  EXPECT_EQ(parse({{"solver", "gmg"}, {"adaptive", false}}).solver, "gmg");
+  EXPECT_EQ(error_key({{"solver", "ml"}}).rfind("fem.solver |", 0), 0u);
+  EXPECT_EQ(error_key({{"solver", 1}}).rfind("fem.solver |", 0), 0u);
+  // Bonded platens refine adaptively by default: no multigrid there.
+  const std::string adaptive = error_key({{"solver", "gmg"}});
+  EXPECT_EQ(adaptive.rfind("fem.solver |", 0), 0u) << adaptive;
+  EXPECT_NE(adaptive.find("adaptive"), std::string::npos) << adaptive;
+  EXPECT_EQ(adaptive.find('\n'), std::string::npos);
+  // Frictionless full model: the rollers.
+  const json gmg = {{"solver", "gmg"}};
+  EXPECT_THROW(fem_parameters_from_json(gmg, {1, 1, 1}, 1, 0.3, 1e-3, false), demfem::InputError);
+  EXPECT_EQ(fem_parameters_from_json({{"solver", "gmg"}, {"octant", true}}, {1, 1, 1}, 1, 0.3, 1e-3,
+                                     false)
+                .solver,
+            "gmg");
+  EXPECT_NE(error_key({{"solvr", "amg"}}).find("did you mean \"solver\""), std::string::npos);
 }
 
 TEST(Parameters, MisspelledKeySuggestsTheNearest) {

@@ -163,6 +163,102 @@ TEST(Octant, BondedAgreesWithFullModel) {
       EXPECT_NEAR(octant.stress[k][c], full.stress[k][c], 1e-7 * p.E * p.strain);
 }
 
+// The matrix-free multigrid solver against AMG on the assembled matrix, same mesh: both solve
+// the same discrete problem, so they agree to the solver tolerance.
+void expect_solvers_agree(FemParameters p, const Points& points) {
+  p.solver_tolerance = 1e-12;
+  p.solver = "amg";
+  const auto amg = solve_ucs(p, points, "");
+  p.solver = "gmg";
+  const auto gmg = solve_ucs(p, points, "");
+  EXPECT_EQ(amg.solver, "amg");
+  EXPECT_EQ(gmg.solver, "gmg");
+  EXPECT_EQ(amg.dofs, gmg.dofs);
+  EXPECT_GT(gmg.cg_iterations, 0);
+  EXPECT_LE(gmg.cg_residual, 1e-12);
+  EXPECT_NEAR(gmg.E_macro / amg.E_macro, 1.0, 1e-10);
+  EXPECT_NEAR(gmg.nu / amg.nu, 1.0, 1e-9);
+  ASSERT_EQ(gmg.displacement.size(), points.size());
+  for (std::size_t k = 0; k < points.size(); ++k) {
+    for (int d = 0; d < 3; ++d)
+      EXPECT_NEAR(gmg.displacement[k][d], amg.displacement[k][d], 1e-10 * p.strain * p.box[2])
+          << "point " << k;
+    for (int c = 0; c < 9; ++c)
+      EXPECT_NEAR(gmg.stress[k][c], amg.stress[k][c], 1e-8 * p.E * p.strain) << "point " << k;
+  }
+}
+
+TEST(Multigrid, AgreesWithAmgBondedQ1) {
+  auto p = frictionless(1, {1, 1, 1.5});
+  p.bonded_platens = true;
+  p.adaptive = false;
+  p.initial_refinement = 2;  // 8 x 8 x 12 cells: three multigrid levels
+  expect_solvers_agree(p, test_points(p.box, 30));
+}
+
+TEST(Multigrid, AgreesWithAmgBondedOctantQ2) {
+  auto p = frictionless(2, {1, 1, 1.5});
+  p.bonded_platens = true;
+  p.adaptive = false;
+  p.octant = true;
+  p.initial_refinement = 2;
+  expect_solvers_agree(p, test_points(p.box, 30));
+}
+
+TEST(Multigrid, IsTheDefaultWhereItApplies) {
+  auto p = frictionless(1);
+  EXPECT_EQ(demfem::fem::resolved_solver(p), "amg");  // rollers
+  p.octant = true;
+  EXPECT_EQ(demfem::fem::resolved_solver(p), "gmg");
+  p.octant = false;
+  p.bonded_platens = true;
+  EXPECT_EQ(demfem::fem::resolved_solver(p), "amg");  // adaptive
+  p.adaptive = false;
+  EXPECT_EQ(demfem::fem::resolved_solver(p), "gmg");
+  p.solver = "amg";
+  EXPECT_EQ(demfem::fem::resolved_solver(p), "amg");
+  // The frictionless octant is the patch test again, now through multigrid.
+  p = frictionless(1, {1, 1, 2});
+  p.octant = true;
+  const auto points = test_points(p.box);
+  const auto r = solve_ucs(p, points, "");
+  EXPECT_EQ(r.solver, "gmg");
+  expect_uniform_field(p, points, r);
+}
+
+TEST(Multigrid, RefusedWhereItDoesNotApply) {
+  auto expect_refused = [](const FemParameters& p, const std::string& word) {
+    try {
+      solve_ucs(p, {}, "");
+      FAIL() << "expected InputError";
+    } catch (const demfem::InputError& e) {
+      EXPECT_EQ(e.key, "fem.solver");
+      EXPECT_NE(std::string(e.what()).find(word), std::string::npos) << e.what();
+      EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos);
+    }
+  };
+  auto p = frictionless(1);
+  p.solver = "gmg";
+  expect_refused(p, "frictionless");
+  p.bonded_platens = true;  // adaptive by default
+  expect_refused(p, "adaptive");
+}
+
+TEST(Multigrid, SolverFailureNamesTheResidual) {
+  auto p = frictionless(1);
+  p.bonded_platens = true;
+  p.adaptive = false;
+  p.initial_refinement = 2;
+  p.solver = "gmg";
+  p.solver_max_iterations = 1;
+  try {
+    solve_ucs(p, test_points(p.box, 3), "");
+    FAIL() << "expected SolverError";
+  } catch (const demfem::SolverError& e) {
+    EXPECT_NE(std::string(e.what()).find("relative residual"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Adaptive, BondedPlatensConverge) {
   auto p = frictionless(1);
   p.bonded_platens = true;
