@@ -564,6 +564,7 @@ json run_fem_stage(const RunContext& ctx, const dem::Packing& packing) {
   j["assembly_seconds"] = r.assembly_seconds;
   j["solve_seconds"] = r.solve_seconds;
   j["cg_iterations"] = r.cg_iterations;
+  j["solver"] = r.solver;  // "amg" or "gmg" (fem.solver resolved)
   j["mpi_ranks"] = r.n_ranks;
   json table = json::array();
   for (const auto& row : r.convergence)

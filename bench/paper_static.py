@@ -49,9 +49,13 @@ def main():
                 s = json.load(open(os.path.join(args.out, name, "summary.json")))
                 commit = s["demfem"]["commit"]
                 d = s["dem"]
-                rows.append([name, f"{wall:.1f}", f"{d.get('factor_seconds', 0):.1f}",
+                cg = d.get("static_cg_iterations") or 0
+                solves = d.get("static_spring_solves") or 0
+                rows.append([name, f"{wall:.1f}", d.get("static_spring_solver", "direct"),
+                             f"{d.get('factor_seconds', 0):.1f}",
                              f"{d.get('solve_seconds', 0) - d.get('factor_seconds', 0):.1f}",
-                             str(d.get("static_iterations")),
+                             str(d.get("static_iterations")), str(solves),
+                             f"{cg / solves:.0f}" if cg and solves else "—",
                              f"{d['feedback_gain']:.4f}" if d.get("feedback_gain") else "—",
                              pct(d.get("E_error")) if d["stable"] else "no fixed point",
                              pct(d.get("nu_faces_error")) if d["stable"] else "—"])
@@ -62,9 +66,13 @@ def main():
              "solve, summary), with no field files. The α areas and gap bonds of the paper's "
              "scenes; on the random packing the improved law has no fixed point there "
              "(feedback gain above 1, docs/dem.md), which the solver reports after GMRES "
-             "stagnates.", "",
-             "| scene | wall s | factor s | GMRES + gain s | GMRES iterations | gain | E error | ν faces error |",
-             "|---|---|---|---|---|---|---|---|"]
+             "stagnates. Springs solved by the factor (`direct`) or by multigrid CG "
+             "(`multigrid`, above 50,000 unknowns); setup = the factor or the hierarchy; the "
+             "gain is estimated where solves are cheap or GMRES fails (`dem.static_gain = "
+             "auto`).", "",
+             "| scene | wall s | springs | setup s | GMRES + gain s | GMRES iterations | "
+             "spring solves | CG iterations / solve | gain | E error | ν faces error |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
     lines += ["", f"**Total: {total:.0f} s ({total / 60:.1f} min)** for the 12 scenes.", ""]
     open(os.path.join(ROOT, "reports", "paper-static.md"), "w").write("\n".join(lines))

@@ -56,7 +56,7 @@ Eigen::VectorXd deterministic_rhs(Eigen::Index n) {
 
 }  // namespace
 
-TEST(Multigrid, SolvesTheLatticeSpringsLikeTheDirectFactor) {
+TEST(SpringMultigrid, SolvesTheLatticeSpringsLikeTheDirectFactor) {
   std::vector<int> component;
   const Eigen::SparseMatrix<double> K = lattice_springs(14, component);
   const MultigridSolver mg(K, component);
@@ -77,7 +77,7 @@ TEST(Multigrid, SolvesTheLatticeSpringsLikeTheDirectFactor) {
   EXPECT_LT((b - full * x).norm() / b.norm(), 1e-12);
 }
 
-TEST(Multigrid, ResultDoesNotDependOnTheThreadCount) {
+TEST(SpringMultigrid, ResultDoesNotDependOnTheThreadCount) {
 #ifdef _OPENMP
   std::vector<int> component;
   const Eigen::SparseMatrix<double> K = lattice_springs(20, component);  // large enough to thread
@@ -96,7 +96,7 @@ TEST(Multigrid, ResultDoesNotDependOnTheThreadCount) {
 #endif
 }
 
-TEST(Multigrid, RefusesAnUnknownWithoutStiffness) {
+TEST(SpringMultigrid, RefusesAnUnknownWithoutStiffness) {
   std::vector<int> component;
   Eigen::SparseMatrix<double> K = lattice_springs(5, component);
   K.coeffRef(7, 7) = 0.0;
