@@ -4,7 +4,7 @@ time per explicit step, explicit steps and time to the answer, static time to th
 peak memory, against the sphere count; power-law exponents fitted in log-log.
 
 Usage: bench/scaling.py [--demfem build/demfem] [--sides 5 10 20 40 80] [--answer-up-to 40]
-       [--static-up-to 20]
+       [--static-up-to 80]
 Writes reports/scaling.md and reports/scaling.csv (runs under runs/scaling/).
 """
 import argparse
@@ -63,7 +63,7 @@ def main():
     ap.add_argument("--demfem", default=os.path.join(ROOT, "build", "demfem"))
     ap.add_argument("--sides", type=int, nargs="+", default=[5, 10, 20, 40, 80])
     ap.add_argument("--answer-up-to", type=int, default=40)
-    ap.add_argument("--static-up-to", type=int, default=20)
+    ap.add_argument("--static-up-to", type=int, default=80)
     ap.add_argument("--runs", default=os.path.join(ROOT, "runs", "scaling"))
     ap.add_argument("--out", default=os.path.join(ROOT, "reports", "scaling"))
     args = ap.parse_args()
@@ -81,6 +81,7 @@ def main():
         if side <= args.static_up_to:
             st = run(args.demfem, scene(side, "static"), args.runs)
             row.update({"static_answer_s": st["solve_seconds"], "static_factor_s": st["factor_seconds"],
+                        "static_springs": st.get("static_spring_solver", "direct"),
                         "static_iterations": st["static_iterations"], "static_E_error": st["E_error"],
                         "peak_rss_mb_static": st["peak_rss_mb"]})
         rows.append(row)
@@ -93,6 +94,11 @@ def main():
 
     def col(k):
         return [r.get(k) for r in rows]
+
+    def multigrid(k):
+        pts = [(r["spheres"], r[k]) for r in rows
+               if r.get(k) is not None and r.get("static_springs") == "multigrid"]
+        return [p[0] for p in pts], [p[1] for p in pts]
 
     def sub(k):
         pts = [(r["spheres"], r[k]) for r in rows if r.get(k) is not None]
@@ -109,24 +115,26 @@ def main():
              f"{os.environ.get('OMP_NUM_THREADS', 'all')}). Staggered cubes, d = 2 cm, improved "
              "law, α areas, ν = 0.2, frictionless UCS; time per step from 200 fixed steps; the "
              "answer at the default tolerances (explicit: unbalanced ratio 1e-6; static: GMRES "
-             "1e-10).", "",
-             "| side | spheres | bonds | s / explicit step | bond-steps/s | explicit steps to answer | explicit s to answer | static s to answer | static factor s | peak MB explicit | peak MB static |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "1e-10). Static setup: the spring factor or the multigrid hierarchy.", "",
+             "| side | spheres | bonds | s / explicit step | bond-steps/s | explicit steps to answer | explicit s to answer | static s to answer | static springs | static setup s | peak MB explicit | peak MB static |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         def g(k, f="{:.3g}"):
             v = r.get(k)
             return "—" if v is None else f.format(v)
         lines.append(f"| {r['side']} | {r['spheres']} | {r['bonds']} | {g('explicit_s_per_step')} | "
                      f"{g('bond_steps_per_s', '{:.3g}')} | {g('explicit_steps', '{}')} | {g('explicit_answer_s')} | "
-                     f"{g('static_answer_s')} | {g('static_factor_s')} | {g('peak_rss_mb_explicit', '{:.0f}')} | "
+                     f"{g('static_answer_s')} | {r.get('static_springs', '—')} | {g('static_factor_s')} | "
+                     f"{g('peak_rss_mb_explicit', '{:.0f}')} | "
                      f"{g('peak_rss_mb_static', '{:.0f}')} |")
     lines += ["", "Fitted exponents (time ∝ N^p, least squares in log-log):", "",
               f"- explicit time per step: p = {fit(N, col('explicit_s_per_step')):.2f}",
               f"- explicit steps to the answer: p = {fit(*sub('explicit_steps')):.2f} (the damping "
               "and ramp scale with the fundamental period, which grows like N^(1/3))",
               f"- explicit time to the answer: p = {fit(*sub('explicit_answer_s')):.2f}",
-              f"- static time to the answer: p = {fit(*sub('static_answer_s')):.2f} (direct "
-              "factorisation of a 3D network)",
+              f"- static time to the answer: p = {fit(*sub('static_answer_s')):.2f} over all "
+              "sizes; with the multigrid spring solver (above 50,000 unknowns, `docs/dem.md`) "
+              f"p = {fit(*multigrid('static_answer_s')):.2f}",
               f"- memory of the explicit run: {bytes_per_bond:.0f} bytes per bond, i.e. "
               f"{bytes_per_bond * bonds_per_sphere:.0f} per sphere with {bonds_per_sphere:.1f} "
               "bonds per sphere (slope of the peak RSS between the two largest runs; model, "
