@@ -111,7 +111,8 @@ void validate(const FemParameters& p) {
     throw InputError("fem.refine_fraction", "must lie in (0, 1]");
   if (p.max_dofs < 1000) throw InputError("fem.max_dofs", "must be at least 1000");
   if (p.solver != "auto" && p.solver != "amg" && p.solver != "gmg")
-    throw InputError("fem.solver", "must be \"auto\", \"amg\" or \"gmg\"");
+    throw InputError("fem.solver",
+                     "must be \"auto\", \"amg\" or \"gmg\", got \"" + p.solver + "\"");
   if (p.solver == "gmg" && !gmg_applicable(p)) {
     if (p.bonded_platens && p.adaptive)
       throw InputError("fem.solver",
@@ -182,7 +183,8 @@ FemParameters fem_parameters_from_json(const nlohmann::json& section, std::array
       get_bool(section, "amg_smoothed_aggregation", p.amg_smoothed_aggregation);
   if (section.contains("solver")) {
     const auto& value = section.at("solver");
-    if (!value.is_string()) throw InputError("fem.solver", "must be \"auto\", \"amg\" or \"gmg\"");
+    if (!value.is_string())
+      throw InputError("fem.solver", "must be \"auto\", \"amg\" or \"gmg\", got " + value.dump());
     p.solver = value.get<std::string>();
   }
   // Range checks on the ranged integers before narrowing could wrap: re-read as long long.
