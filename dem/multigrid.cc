@@ -11,27 +11,9 @@ namespace {
 using Vector = Eigen::VectorXd;
 using RowMatrix = Eigen::SparseMatrix<double, Eigen::RowMajor>;
 
-// λmax of D^-1 A by power iteration from a deterministic start (approaches λmax from below).
-double largest_eigenvalue(const RowMatrix& A, const Vector& inverse_diagonal) {
-  Vector v(A.rows());
-  for (Eigen::Index k = 0; k < v.size(); ++k) v(k) = 1.0 + 0.5 * std::sin(0.7 + 1.3 * double(k));
-  Vector w(v.size());
-  v.normalize();
-  double lambda = 0;
-  for (int it = 0; it < 20; ++it) {
-    w.noalias() = A * v;
-    w = inverse_diagonal.cwiseProduct(w);
-    lambda = w.norm();
-    if (lambda == 0) break;
-    v = w / lambda;
-  }
-  return lambda;
-}
-
 struct Aggregation {
   std::vector<int> of;  // aggregate of each unknown
   int count = 0;
-  std::vector<int> size;
 };
 
 // Vaněk's three passes over the strong-connection graph: (1) an unknown whose strong neighbours
@@ -68,8 +50,6 @@ Aggregation aggregate(const std::vector<std::vector<std::pair<int, double>>>& st
       if (g.of[j] < 0) g.of[j] = g.count;
     ++g.count;
   }
-  g.size.assign(g.count, 0);
-  for (int a : g.of) ++g.size[a];
   return g;
 }
 
@@ -80,6 +60,11 @@ MultigridSolver::MultigridSolver(const Eigen::SparseMatrix<double>& lower,
     : options_(options) {
   if (lower.rows() != lower.cols() || Eigen::Index(component.size()) != lower.rows())
     throw std::invalid_argument("multigrid: matrix and component labels disagree in size");
+  if (options.smoothing_degree < 1 || !(options.smoothing_range > 1) ||
+      options.coarsest_unknowns < 1 || options.max_levels < 1 || !(options.strength >= 0))
+    throw std::invalid_argument(
+        "multigrid: options out of range (smoothing_degree >= 1, smoothing_range > 1, "
+        "coarsest_unknowns >= 1, max_levels >= 1, strength >= 0)");
   RowMatrix A = lower.selfadjointView<Eigen::Lower>();
   std::vector<int> comp = component;
   for (int level = 0;; ++level) {
@@ -112,7 +97,12 @@ MultigridSolver::MultigridSolver(const Eigen::SparseMatrix<double>& lower,
 
     // Strong connections within one component, and the filtered operator A_F: weak and
     // cross-component entries lumped into the diagonal, so that A_F keeps each component's
-    // constant in its kernel. Built row by row in place (the rows come in order).
+    // constant in its kernel. Built row by row in place (the rows come in order). A stored zero
+    // (the Galerkin product leaves some) is no connection.
+    auto strong_entry = [&](Eigen::Index i, Eigen::Index j, double a) {
+      return a != 0 && comp[j] == comp[i] &&
+             std::abs(a) >= options_.strength * std::sqrt(diagonal(i) * diagonal(j));
+    };
     std::vector<std::vector<std::pair<int, double>>> strong(n);
     RowMatrix AF(n, n);
     AF.reserve(l.A.nonZeros());
@@ -121,9 +111,7 @@ MultigridSolver::MultigridSolver(const Eigen::SparseMatrix<double>& lower,
       for (RowMatrix::InnerIterator it(l.A, i); it; ++it) {
         const Eigen::Index j = it.col();
         const double a = it.value();
-        if (j != i && !(comp[j] == comp[i] &&
-                        std::abs(a) >= options_.strength * std::sqrt(diagonal(i) * diagonal(j))))
-          lumped += a;
+        if (j != i && !strong_entry(i, j, a)) lumped += a;
       }
       AF.startVec(i);
       for (RowMatrix::InnerIterator it(l.A, i); it; ++it) {
@@ -131,8 +119,7 @@ MultigridSolver::MultigridSolver(const Eigen::SparseMatrix<double>& lower,
         const double a = it.value();
         if (j == i) {
           AF.insertBack(i, j) = a + lumped;
-        } else if (comp[j] == comp[i] &&
-                   std::abs(a) >= options_.strength * std::sqrt(diagonal(i) * diagonal(j))) {
+        } else if (strong_entry(i, j, a)) {
           AF.insertBack(i, j) = a;
           strong[i].emplace_back(int(j), std::abs(a));
         }
@@ -147,25 +134,34 @@ MultigridSolver::MultigridSolver(const Eigen::SparseMatrix<double>& lower,
       levels_.push_back(std::move(l));
       break;
     }
+    // ω = 4 / (3 λmax(D_F^-1 A_F)), λmax bounded by Gershgorin like the smoother's: an
+    // underestimate would over-smooth the prolongator.
     Vector inverse_filtered(n);
+    double filtered_lambda = 0;
     for (Eigen::Index i = 0; i < n; ++i) {
       const double d = AF.coeff(i, i);
-      inverse_filtered(i) = d > 0 ? 1.0 / d : 0.0;
+      if (!(d > 0))
+        throw std::invalid_argument("multigrid: a filtered diagonal entry is not positive");
+      inverse_filtered(i) = 1.0 / d;
+      double row = 0;
+      for (RowMatrix::InnerIterator it(AF, i); it; ++it) row += std::abs(it.value());
+      filtered_lambda = std::max(filtered_lambda, row / d);
     }
-    const double omega = 4.0 / (3.0 * largest_eigenvalue(AF, inverse_filtered));
+    const double omega = 4.0 / (3.0 * filtered_lambda);
 
-    // P = (I − ω D_F^-1 A_F) P_tent, P_tent(i, agg(i)) = 1 / sqrt(|agg|); each row's entries
-    // merged by aggregate.
+    // P = (I − ω D_F^-1 A_F) P_tent, P_tent(i, agg(i)) = 1: unnormalised, so that each
+    // component's constant is the near-kernel on every level (the coarse constant interpolates
+    // to the fine one) and the lumping above stays exact there; each row's entries merged by
+    // aggregate.
     l.P.resize(n, g.count);
     l.P.reserve(AF.nonZeros());
     std::vector<std::pair<int, double>> row;
     for (Eigen::Index i = 0; i < n; ++i) {
       row.clear();
-      row.emplace_back(g.of[i], 1.0 / std::sqrt(double(g.size[g.of[i]])));
+      row.emplace_back(g.of[i], 1.0);
       for (RowMatrix::InnerIterator it(AF, i); it; ++it) {
         const int a = g.of[it.col()];
-        row.emplace_back(a,
-                         -omega * inverse_filtered(i) * it.value() / std::sqrt(double(g.size[a])));
+        row.emplace_back(a, -omega * inverse_filtered(i) * it.value());
       }
       std::sort(row.begin(), row.end(),
                 [](const auto& x, const auto& y) { return x.first < y.first; });
@@ -179,8 +175,14 @@ MultigridSolver::MultigridSolver(const Eigen::SparseMatrix<double>& lower,
     }
     l.P.finalize();
     l.R = l.P.transpose();
-    const RowMatrix AP = l.A * l.P;
-    A = l.R * AP;
+    {
+      const RowMatrix AP = l.A * l.P;
+      const RowMatrix galerkin = l.R * AP;
+      // Symmetric to round-off only: make it exactly so (the coarsest factor reads one
+      // triangle, the smoother both), and drop the zeros the product leaves.
+      A = 0.5 * (galerkin + RowMatrix(galerkin.transpose()));
+      A.prune(0.0);
+    }
     std::vector<int> coarse_comp(g.count);
     for (Eigen::Index i = 0; i < n; ++i) coarse_comp[g.of[i]] = comp[i];
     comp = std::move(coarse_comp);
@@ -228,6 +230,10 @@ void MultigridSolver::vcycle(std::size_t level, const Vector& b, Vector& x) cons
   smooth(l, b, x, false);
 }
 
+void MultigridSolver::precondition(const Vector& r, Vector& z) const {
+  vcycle(0, r, z);
+}
+
 CgOutcome MultigridSolver::solve(const Vector& b, Vector& x, double tolerance,
                                  int max_iterations) const {
   CgOutcome out;
@@ -249,22 +255,35 @@ CgOutcome MultigridSolver::solve(const Vector& b, Vector& x, double tolerance,
   vcycle(0, r, z);
   p = z;
   double rz = r.dot(z);
-  while (out.iterations < max_iterations) {
+  // A breakdown (p·Kp or r·z not positive, or not finite) means K or the preconditioner is not
+  // positive definite: stop at once rather than iterate on it.
+  bool breakdown = !(rz > 0);
+  while (!breakdown && out.iterations < max_iterations) {
     ++out.iterations;
     q.noalias() = A * p;
-    const double alpha = rz / p.dot(q);
+    const double pq = p.dot(q);
+    if (!(pq > 0) || !std::isfinite(pq)) {
+      breakdown = true;
+      break;
+    }
+    const double alpha = rz / pq;
     x += alpha * p;
     r -= alpha * q;
     out.residual = r.norm() / bnorm;
-    if (out.residual <= tolerance) {
-      out.converged = true;
-      break;
-    }
+    if (out.residual <= tolerance) break;
     vcycle(0, r, z);
     const double rz_next = r.dot(z);
+    if (!(rz_next > 0) || !std::isfinite(rz_next)) {
+      breakdown = true;
+      break;
+    }
     p = z + (rz_next / rz) * p;
     rz = rz_next;
   }
+  // The recursively updated residual drifts from the true one near round-off: judge by b − K x.
+  out.residual = (b - A * x).norm() / bnorm;
+  out.breakdown = breakdown;
+  out.converged = !breakdown && std::isfinite(out.residual) && out.residual <= tolerance;
   return out;
 }
 

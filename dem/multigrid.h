@@ -29,8 +29,9 @@ struct MultigridOptions {
 
 struct CgOutcome {
   int iterations = 0;
-  double residual = 0;  // ||b - K x|| / ||b||
+  double residual = 0;  // ||b - K x|| / ||b||, the true residual at exit
   bool converged = false;
+  bool breakdown = false;  // K or the preconditioner found not positive definite
 };
 
 class MultigridSolver {
@@ -43,6 +44,9 @@ class MultigridSolver {
   // Preconditioned CG from the initial guess in x, to ||b - K x|| <= tolerance ||b||.
   CgOutcome solve(const Eigen::VectorXd& b, Eigen::VectorXd& x, double tolerance,
                   int max_iterations) const;
+
+  // z = M r, one V-cycle: the preconditioner itself (symmetric positive definite).
+  void precondition(const Eigen::VectorXd& r, Eigen::VectorXd& z) const;
 
   int levels() const { return int(levels_.size()); }
   long unknowns(int level) const { return levels_[level].A.rows(); }

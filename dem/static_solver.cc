@@ -7,11 +7,13 @@
 #endif
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <memory>
 #include <stdexcept>
+#include <string>
 
 #include "dem/contact_law.h"
 #include "dem/multigrid.h"
@@ -196,6 +198,38 @@ class LinearNetwork {
   long free_count_ = 0;
 };
 
+// With k_n, k_t > 0 on every bond the springs' only zero-energy motions are the translations of
+// each connected cluster of spheres, so K is singular exactly when some cluster has no support in
+// some component. The factor finds that out itself; multigrid CG would only stall on it.
+void check_every_cluster_supported(const UcsModel& model, const LinearNetwork& net) {
+  const std::size_t ns = model.spheres();
+  std::vector<std::size_t> parent(ns);
+  for (std::size_t i = 0; i < ns; ++i) parent[i] = i;
+  auto root = [&parent](std::size_t i) {
+    while (parent[i] != i) i = parent[i] = parent[parent[i]];
+    return i;
+  };
+  for (std::size_t b = 0; b < model.bonds.size(); ++b)
+    parent[root(std::size_t(model.bonds.i[b]))] = root(std::size_t(model.bonds.j[b]));
+  std::vector<std::array<bool, 3>> held(ns, {false, false, false});
+  for (std::size_t i = 0; i < ns; ++i)
+    for (int c = 0; c < 3; ++c)
+      if (net.dof(i, c) < 0) held[root(i)][c] = true;
+  for (std::size_t i = 0; i < ns; ++i) {
+    const auto& h = held[root(i)];
+    if (!(h[0] && h[1] && h[2]))
+      throw std::invalid_argument(
+          "the spring network is singular: some spheres or clusters are held by no bond "
+          "(sphere " +
+          std::to_string(i) + " belongs to an unsupported cluster)");
+  }
+}
+
+// A multigrid CG solve of the springs that did not converge (the map cannot be applied).
+struct SpringSolveError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
 // K u = f on the free DOFs, by the factor or by multigrid-preconditioned CG.
 class SpringSolver {
  public:
@@ -241,10 +275,11 @@ class SpringSolver {
     if (!o.converged) {
       char text[160];
       std::snprintf(text, sizeof text,
-                    "multigrid CG on the spring network reached %.3g after %d iterations "
+                    "multigrid CG on the spring network %s %.3g after %d iterations "
                     "(tolerance %.3g)",
-                    o.residual, o.iterations, tolerance);
-      throw std::runtime_error(text);
+                    o.breakdown ? "broke down (not positive definite) at" : "reached", o.residual,
+                    o.iterations, tolerance);
+      throw SpringSolveError(text);
     }
     return u;
   }
@@ -426,6 +461,7 @@ StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options)
   const bool multigrid = options.spring_solver == SpringSolverKind::multigrid ||
                          (options.spring_solver == SpringSolverKind::automatic &&
                           net.free_count() > options.multigrid_above_unknowns);
+  check_every_cluster_supported(model, net);
   const SpringSolver springs(K, net.components(), multigrid ? &options.multigrid : nullptr);
   r.factor_seconds = seconds_since(start);
   r.spring_solver = multigrid ? "multigrid" : "direct";
@@ -445,23 +481,30 @@ StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options)
   map.set_solve_tolerance(std::clamp(1e-2 * options.tolerance, 1e-14, 1e-8));
   r.equations = map.size();
   const Vector zero = Vector::Zero(map.size());
-  const Vector b = map(zero);  // the affine part of the map
   auto apply = [&](const Vector& y) -> Vector { return y - map.linear(y); };
 
   const auto solve_start = Clock::now();
-  Vector x = b;  // one plain update from rest: exact for the standard law
-  const GmresOutcome g =
-      gmres(apply, b, x, options.tolerance, options.max_iterations, options.restart);
+  Vector x = zero;
+  GmresOutcome g;
+  std::string spring_failure;  // a spring solve that failed: the map could not be applied
+  try {
+    const Vector b = map(zero);  // the affine part of the map
+    x = b;                       // one plain update from rest: exact for the standard law
+    g = gmres(apply, b, x, options.tolerance, options.max_iterations, options.restart);
+  } catch (const SpringSolveError& e) {
+    spring_failure = e.what();
+  }
   r.iterations = g.iterations;
   r.residual = g.residual;
-  r.converged = g.converged;
+  r.converged = g.converged && spring_failure.empty();
   r.solve_seconds = seconds_since(solve_start);
 
   // Gain of the lagged update: the growth factor per update of its dominant mode, from the
   // geometric mean of the last ten power iterations (robust to a complex pair).
   const bool estimate_gain =
-      options.gain == GainEstimate::always ||
-      (options.gain == GainEstimate::automatic && (!multigrid || !r.converged));
+      spring_failure.empty() &&
+      (options.gain == GainEstimate::always ||
+       (options.gain == GainEstimate::automatic && (!multigrid || !r.converged)));
   if (options.gain_iterations > 0 && estimate_gain &&
       (model.options.law.poisson_term || model.options.law.shear_term)) {
     const auto gain_start = Clock::now();
@@ -475,33 +518,41 @@ StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options)
       for (std::size_t k = end - 10; k < end; ++k) s += std::log(std::max(growth[k], 1e-300));
       return s / 10;
     };
-    for (int it = 0; it < options.gain_iterations; ++it) {
-      Vector w = map.linear(v);
-      const double norm = w.norm();
-      growth.push_back(norm);
-      if (norm == 0) break;
-      v = w / norm;
-      // Stop once two consecutive windows of ten agree to 0.1 %: each iteration is a sparse
-      // solve, and on the large lattices the estimate would otherwise cost as much as the factor.
-      const std::size_t n = growth.size();
-      if (n >= 20 && n % 10 == 0 && std::abs(window_log_mean(n) - window_log_mean(n - 10)) < 1e-3)
-        break;
+    try {
+      for (int it = 0; it < options.gain_iterations; ++it) {
+        Vector w = map.linear(v);
+        const double norm = w.norm();
+        growth.push_back(norm);
+        if (norm == 0) break;
+        v = w / norm;
+        // Stop once two consecutive windows of ten agree to 0.1 %: each iteration is a sparse
+        // solve, and on the large lattices the estimate would otherwise cost as much as the factor.
+        const std::size_t n = growth.size();
+        if (n >= 20 && n % 10 == 0 && std::abs(window_log_mean(n) - window_log_mean(n - 10)) < 1e-3)
+          break;
+      }
+    } catch (const SpringSolveError&) {
+      growth.clear();  // no estimate: the answer, if GMRES found one, stands
     }
     const std::size_t n = growth.size(), tail = std::min<std::size_t>(10, n);
-    double log_sum = 0, log_prev = 0;
-    for (std::size_t k = n - tail; k < n; ++k) log_sum += std::log(std::max(growth[k], 1e-300));
-    r.feedback_gain = std::exp(log_sum / double(tail));
-    if (n >= 2 * tail) {
-      for (std::size_t k = n - 2 * tail; k < n - tail; ++k)
-        log_prev += std::log(std::max(growth[k], 1e-300));
-      r.feedback_gain_converged =
-          std::abs(log_sum - log_prev) / double(tail) < 0.01;  // under 1 % drift
+    if (n > 0) {
+      double log_sum = 0, log_prev = 0;
+      for (std::size_t k = n - tail; k < n; ++k) log_sum += std::log(std::max(growth[k], 1e-300));
+      r.feedback_gain = std::exp(log_sum / double(tail));
+      if (n >= 2 * tail) {
+        for (std::size_t k = n - 2 * tail; k < n - tail; ++k)
+          log_prev += std::log(std::max(growth[k], 1e-300));
+        r.feedback_gain_converged =
+            std::abs(log_sum - log_prev) / double(tail) < 0.01;  // under 1 % drift
+      }
     }
     r.gain_seconds = seconds_since(gain_start);
   }
   r.spring_solves = springs.solves();
   r.cg_iterations = springs.cg_iterations();
-  if (!r.converged) {
+  if (!spring_failure.empty()) {
+    r.failure = spring_failure;
+  } else if (!r.converged) {
     char text[160];
     std::snprintf(
         text, sizeof text, "GMRES %s relative residual %.3g after %d iterations (tolerance %.3g)",

@@ -36,7 +36,7 @@ void BM_BondKernel(benchmark::State& state) {
     s.u[i] = s.v[i] = {0, 0, -1e-4 * m.packing.position[i].z};
   const double dt = 1e-6;
   for (auto _ : state) {
-    evaluate_bond_forces(m, s, dt);
+    evaluate_bond_forces(m, s, dt, false);  // as on 19 of every 20 steps (no check)
     benchmark::DoNotOptimize(s.force.data());
   }
   state.counters["bond_steps_per_s"] =

@@ -96,14 +96,71 @@ TEST(SpringMultigrid, ResultDoesNotDependOnTheThreadCount) {
 #endif
 }
 
-TEST(SpringMultigrid, RefusesAnUnknownWithoutStiffness) {
+TEST(SpringMultigrid, DeepHierarchyStillConvergesFast) {
+  std::vector<int> component;
+  const Eigen::SparseMatrix<double> K = lattice_springs(16, component);
+  MultigridOptions o;
+  o.coarsest_unknowns = 20;  // every level down to a handful of unknowns
+  const MultigridSolver mg(K, component, o);
+  ASSERT_GE(mg.levels(), 4);
+  Eigen::VectorXd x;
+  const CgOutcome out = mg.solve(deterministic_rhs(K.rows()), x, 1e-10, 200);
+  ASSERT_TRUE(out.converged);
+  EXPECT_LT(out.iterations, 30);
+}
+
+TEST(SpringMultigrid, PreconditionerIsSymmetricPositiveDefinite) {
+  std::vector<int> component;
+  const Eigen::SparseMatrix<double> K = lattice_springs(12, component);
+  MultigridOptions o;
+  o.coarsest_unknowns = 50;
+  const MultigridSolver mg(K, component, o);
+  ASSERT_GE(mg.levels(), 3);
+  const Eigen::VectorXd u = deterministic_rhs(K.rows());
+  Eigen::VectorXd v(K.rows());
+  for (Eigen::Index k = 0; k < v.size(); ++k) v(k) = std::cos(1.7 * double(k) * double(k) + 0.2);
+  Eigen::VectorXd Mu, Mv;
+  mg.precondition(u, Mu);
+  mg.precondition(v, Mv);
+  // CG needs M symmetric: v·Mu = u·Mv (to round-off), and positive.
+  EXPECT_NEAR(v.dot(Mu), u.dot(Mv), 1e-12 * u.norm() * Mv.norm());
+  EXPECT_GT(u.dot(Mu), 0.0);
+  EXPECT_GT(v.dot(Mv), 0.0);
+}
+
+TEST(SpringMultigrid, RefusesAnUnknownWithoutStiffnessAndBadOptions) {
   std::vector<int> component;
   Eigen::SparseMatrix<double> K = lattice_springs(5, component);
+  EXPECT_THROW(MultigridSolver(K, std::vector<int>(3)), std::invalid_argument);
+  MultigridOptions bad;
+  bad.smoothing_range = 1.0;
+  EXPECT_THROW(MultigridSolver(K, component, bad), std::invalid_argument);
   K.coeffRef(7, 7) = 0.0;
   EXPECT_THROW(MultigridSolver(K, component), std::invalid_argument);
-  component.pop_back();
-  EXPECT_THROW(MultigridSolver(lattice_springs(5, component), std::vector<int>(3)),
-               std::invalid_argument);
+}
+
+TEST(SpringMultigrid, AnIndefiniteMatrixFailsFastAndLoudly) {
+  // Positive diagonal, indefinite: tridiagonal 1, -0.8 has eigenvalues 1 - 1.6 cos(k pi / (n+1)).
+  const int n = 3000;
+  std::vector<Eigen::Triplet<double>> t;
+  for (int i = 0; i < n; ++i) {
+    t.emplace_back(i, i, 1.0);
+    if (i + 1 < n) t.emplace_back(i + 1, i, -0.8);
+  }
+  Eigen::SparseMatrix<double> A(n, n);
+  A.setFromTriplets(t.begin(), t.end());
+  MultigridOptions o;
+  o.coarsest_unknowns = 10;
+  try {
+    const MultigridSolver mg(A, std::vector<int>(n, 0), o);
+    Eigen::VectorXd x;
+    const CgOutcome out = mg.solve(deterministic_rhs(n), x, 1e-10, 1000);
+    EXPECT_FALSE(out.converged);
+    EXPECT_TRUE(out.breakdown);
+    EXPECT_LT(out.iterations, 100);
+  } catch (const std::invalid_argument&) {
+    SUCCEED() << "refused while building the hierarchy";  // the coarse operator is indefinite
+  }
 }
 
 namespace {
@@ -127,6 +184,9 @@ void expect_multigrid_equals_direct(const UcsModel& m) {
   EXPECT_EQ(a.spring_solver, "direct");
   EXPECT_EQ(b.spring_solver, "multigrid");
   EXPECT_GT(b.cg_iterations, 0);
+  // A working preconditioner: a bounded count per solve, whatever the packing (the lattices
+  // and the random packing need 10-25 here).
+  EXPECT_LT(double(b.cg_iterations) / double(b.spring_solves), 35.0);
   MeasureOptions mo;
   mo.strain = 1e-4;
   const UcsMeasurements ma = measure_ucs(m, a.state, mo), mb = measure_ucs(m, b.state, mo);
@@ -162,4 +222,14 @@ TEST(StaticMultigrid, EqualsTheDirectSolveOnARandomPacking) {
   o.law.poisson_term = o.law.shear_term = false;  // α areas on a random packing: no fixed point
   expect_multigrid_equals_direct(
       make_ucs_model(p, b, bond_areas(p, b, AreaOptions{}), Material{1e9, 0.25, 2500}, o));
+}
+
+TEST(StaticMultigrid, RefusesASingularNetworkLikeTheFactor) {
+  Packing p = cartesian_packing({{0.04, 0.04, 0.04}}, 0.01, 0.01);
+  p.position.push_back({0.035, 0.035, 0.02});  // bonded to nothing
+  p.radius.push_back(0.001);
+  const UcsModel m = improved_model(p, 0.2);
+  StaticOptions o;
+  o.spring_solver = SpringSolverKind::multigrid;
+  EXPECT_THROW(run_ucs_static(m, o), std::invalid_argument);
 }
