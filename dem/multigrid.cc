@@ -16,38 +16,48 @@ struct Aggregation {
   int count = 0;
 };
 
-// Vaněk's three passes over the strong-connection graph: (1) an unknown whose strong neighbours
-// are all free seeds an aggregate with them; (2) what is left joins the aggregate it is most
-// strongly connected to; (3) the remainder forms aggregates with its remaining neighbours.
-Aggregation aggregate(const std::vector<std::vector<std::pair<int, double>>>& strong) {
-  const std::size_t n = strong.size();
+// Vaněk's three passes over the strong-connection graph, which is the off-diagonal pattern of
+// the filtered operator A_F: (1) an unknown whose strong neighbours are all free seeds an
+// aggregate with them; (2) what is left joins the aggregate it is most strongly connected to;
+// (3) the remainder forms aggregates with its remaining neighbours.
+Aggregation aggregate(const RowMatrix& filtered) {
+  const Eigen::Index n = filtered.rows();
   Aggregation g;
-  g.of.assign(n, -1);
-  for (std::size_t i = 0; i < n; ++i) {
-    if (g.of[i] >= 0 || strong[i].empty()) continue;
-    bool free = true;
-    for (const auto& [j, a] : strong[i]) free = free && g.of[j] < 0;
-    if (!free) continue;
+  g.of.assign(std::size_t(n), -1);
+  auto neighbours = [&filtered](Eigen::Index i, auto&& visit) {
+    for (RowMatrix::InnerIterator it(filtered, i); it; ++it)
+      if (it.col() != i) visit(int(it.col()), std::abs(it.value()));
+  };
+  for (Eigen::Index i = 0; i < n; ++i) {
+    if (g.of[i] >= 0) continue;
+    bool any = false, free = true;
+    neighbours(i, [&](int j, double) {
+      any = true;
+      free = free && g.of[j] < 0;
+    });
+    if (!any || !free) continue;
     g.of[i] = g.count;
-    for (const auto& [j, a] : strong[i]) g.of[j] = g.count;
+    neighbours(i, [&](int j, double) { g.of[j] = g.count; });
     ++g.count;
   }
   std::vector<int> joined(g.of);
-  for (std::size_t i = 0; i < n; ++i) {
+  for (Eigen::Index i = 0; i < n; ++i) {
     if (g.of[i] >= 0) continue;
     double best = 0;
-    for (const auto& [j, a] : strong[i])
+    neighbours(i, [&](int j, double a) {
       if (g.of[j] >= 0 && a > best) {
         best = a;
         joined[i] = g.of[j];
       }
+    });
   }
   g.of = std::move(joined);
-  for (std::size_t i = 0; i < n; ++i) {
+  for (Eigen::Index i = 0; i < n; ++i) {
     if (g.of[i] >= 0) continue;
     g.of[i] = g.count;
-    for (const auto& [j, a] : strong[i])
+    neighbours(i, [&](int j, double) {
       if (g.of[j] < 0) g.of[j] = g.count;
+    });
     ++g.count;
   }
   return g;
@@ -65,6 +75,13 @@ MultigridSolver::MultigridSolver(const Eigen::SparseMatrix<double>& lower,
     throw std::invalid_argument(
         "multigrid: options out of range (smoothing_degree >= 1, smoothing_range > 1, "
         "coarsest_unknowns >= 1, max_levels >= 1, strength >= 0)");
+  // The last level is solved directly.
+  auto make_coarsest = [this](Level&& l) {
+    coarsest_.compute(Eigen::SparseMatrix<double>(l.A));
+    if (coarsest_.info() != Eigen::Success)
+      throw std::invalid_argument("multigrid: the coarsest operator is not positive definite");
+    levels_.push_back(std::move(l));
+  };
   RowMatrix A = lower.selfadjointView<Eigen::Lower>();
   std::vector<int> comp = component;
   for (int level = 0;; ++level) {
@@ -80,10 +97,7 @@ MultigridSolver::MultigridSolver(const Eigen::SparseMatrix<double>& lower,
     }
     const bool last = n <= options_.coarsest_unknowns || level + 1 >= options_.max_levels;
     if (last) {
-      coarsest_.compute(Eigen::SparseMatrix<double>(l.A));
-      if (coarsest_.info() != Eigen::Success)
-        throw std::invalid_argument("multigrid: the coarsest operator is not positive definite");
-      levels_.push_back(std::move(l));
+      make_coarsest(std::move(l));
       break;
     }
     // The smoother's interval must cover the whole spectrum of D^-1 A (Chebyshev diverges
@@ -103,7 +117,6 @@ MultigridSolver::MultigridSolver(const Eigen::SparseMatrix<double>& lower,
       return a != 0 && comp[j] == comp[i] &&
              std::abs(a) >= options_.strength * std::sqrt(diagonal(i) * diagonal(j));
     };
-    std::vector<std::vector<std::pair<int, double>>> strong(n);
     RowMatrix AF(n, n);
     AF.reserve(l.A.nonZeros());
     for (Eigen::Index i = 0; i < n; ++i) {
@@ -121,17 +134,13 @@ MultigridSolver::MultigridSolver(const Eigen::SparseMatrix<double>& lower,
           AF.insertBack(i, j) = a + lumped;
         } else if (strong_entry(i, j, a)) {
           AF.insertBack(i, j) = a;
-          strong[i].emplace_back(int(j), std::abs(a));
         }
       }
     }
     AF.finalize();
-    const Aggregation g = aggregate(strong);
+    const Aggregation g = aggregate(AF);
     if (g.count >= n || double(g.count) > 0.8 * double(n)) {  // no longer coarsening: stop here
-      coarsest_.compute(Eigen::SparseMatrix<double>(l.A));
-      if (coarsest_.info() != Eigen::Success)
-        throw std::invalid_argument("multigrid: the coarsest operator is not positive definite");
-      levels_.push_back(std::move(l));
+      make_coarsest(std::move(l));
       break;
     }
     // ω = 4 / (3 λmax(D_F^-1 A_F)), λmax bounded by Gershgorin like the smoother's: an

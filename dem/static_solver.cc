@@ -249,9 +249,6 @@ class SpringSolver {
           "the spring network is singular: some spheres or clusters are held by no bond");
   }
 
-  bool multigrid() const {
-    return bool(multigrid_);
-  }
   const MultigridSolver& hierarchy() const {
     return *multigrid_;
   }
@@ -513,11 +510,12 @@ StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options)
     for (long k = 0; k < v.size(); ++k) v(k) = std::sin(1.0 + 0.618 * double(k));  // deterministic
     v.normalize();
     std::vector<double> growth;
-    auto window_log_mean = [&growth](std::size_t end) {  // mean log growth of growth[end-10, end)
-      double s = 0;
-      for (std::size_t k = end - 10; k < end; ++k) s += std::log(std::max(growth[k], 1e-300));
-      return s / 10;
+    auto log_sum = [&growth](std::size_t begin, std::size_t end) {  // Σ log growth[begin, end)
+      double sum = 0;
+      for (std::size_t k = begin; k < end; ++k) sum += std::log(std::max(growth[k], 1e-300));
+      return sum;
     };
+    auto window_log_mean = [&log_sum](std::size_t end) { return log_sum(end - 10, end) / 10; };
     try {
       for (int it = 0; it < options.gain_iterations; ++it) {
         Vector w = map.linear(v);
@@ -536,15 +534,12 @@ StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options)
     }
     const std::size_t n = growth.size(), tail = std::min<std::size_t>(10, n);
     if (n > 0) {
-      double log_sum = 0, log_prev = 0;
-      for (std::size_t k = n - tail; k < n; ++k) log_sum += std::log(std::max(growth[k], 1e-300));
-      r.feedback_gain = std::exp(log_sum / double(tail));
-      if (n >= 2 * tail) {
-        for (std::size_t k = n - 2 * tail; k < n - tail; ++k)
-          log_prev += std::log(std::max(growth[k], 1e-300));
+      const double last = log_sum(n - tail, n);
+      r.feedback_gain = std::exp(last / double(tail));
+      if (n >= 2 * tail)
         r.feedback_gain_converged =
-            std::abs(log_sum - log_prev) / double(tail) < 0.01;  // under 1 % drift
-      }
+            std::abs(last - log_sum(n - 2 * tail, n - tail)) / double(tail) <
+            0.01;  // under 1 % drift
     }
     r.gain_seconds = seconds_since(gain_start);
   }
@@ -582,8 +577,8 @@ StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options)
     const Vec3 n = net.normal(b2);
     const Vec3 du = s.u[model.bonds.j[b2]] - s.u[model.bonds.i[b2]];
     s.shear_displacement[b2] = du - dot(n, du) * n;
-    s.previous_spring[b2] = model.kt[b2] * s.shear_displacement[b2];
   }
+  sync_previous_spring(model, s);
   for (std::size_t i = 0; i < s.stress.size(); ++i) s.stress[i] = sphere_stress(model, i, sum[i]);
 
   r.unbalanced_ratio = unbalanced_force_ratio(model, s);

@@ -117,12 +117,12 @@ class ElasticityOperator
   // dst += A src over the unconstrained rows, reading src as it is (constrained entries
   // included): with src = u_D this is the lifting of the Dirichlet values.
   void add_plain(VectorType& dst, const VectorType& src) const {
-    this->data->cell_loop(&ElasticityOperator::local_apply_plain, this, dst, src);
+    this->data->cell_loop(&ElasticityOperator::local_apply<true>, this, dst, src);
   }
 
  private:
   void apply_add(VectorType& dst, const VectorType& src) const override {
-    this->data->cell_loop(&ElasticityOperator::local_apply, this, dst, src);
+    this->data->cell_loop(&ElasticityOperator::local_apply<false>, this, dst, src);
   }
 
   // The cell's values times the cell matrix (column-major: the inner loop is an axpy).
@@ -137,27 +137,17 @@ class ElasticityOperator
     for (unsigned int i = 0; i < n_dofs; ++i) values[i] = out[i];
   }
 
+  // dst += A src cell by cell; `plain` reads src as it is, constrained entries included.
+  template <bool plain>
   void local_apply(const MatrixFree<dim, Number>& data, VectorType& dst, const VectorType& src,
                    const std::pair<unsigned int, unsigned int>& range) const {
     Evaluation phi(data);
     for (unsigned int cell = range.first; cell < range.second; ++cell) {
       phi.reinit(cell);
-      phi.read_dof_values(src);
-      if (dense_)
-        dense_product(phi);
+      if constexpr (plain)
+        phi.read_dof_values_plain(src);
       else
-        cell_operation(phi);
-      phi.distribute_local_to_global(dst);
-    }
-  }
-
-  void local_apply_plain(const MatrixFree<dim, Number>& data, VectorType& dst,
-                         const VectorType& src,
-                         const std::pair<unsigned int, unsigned int>& range) const {
-    Evaluation phi(data);
-    for (unsigned int cell = range.first; cell < range.second; ++cell) {
-      phi.reinit(cell);
-      phi.read_dof_values_plain(src);
+        phi.read_dof_values(src);
       if (dense_)
         dense_product(phi);
       else
