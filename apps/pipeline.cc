@@ -297,6 +297,7 @@ void save_checkpoint(const RunContext& ctx, const dem::DemState& s, long step) {
     vec("shear_displacement", s.shear_displacement);
     vec("previous_spring", s.previous_spring);
     f.write_attribute("/", "step", std::vector<double>{double(step)});
+    f.write_attribute("/", "platen_travel", std::vector<double>{s.platen_travel});
     f.write_attribute("/", "scene_fingerprint", ctx.scene_fingerprint);
   }
   std::filesystem::rename(tmp, ctx.checkpoint_path);
@@ -326,6 +327,10 @@ dem::DemState load_checkpoint(const RunContext& ctx, const dem::UcsModel& model,
   if (stress.size() != s.stress.size()) throw FileError(path + ": /stress has the wrong size");
   s.stress = std::move(stress);
   step = long(f.read_attribute_doubles("/", "step").at(0));
+  if (f.has_attribute("/", "platen_travel"))
+    s.platen_travel = f.read_attribute_doubles("/", "platen_travel").at(0);
+  else if (!model.wall_bonds.empty())
+    throw FileError(path + ": the checkpoint has no platen_travel (written before wall bonds)");
   return s;
 }
 
@@ -337,6 +342,8 @@ json run_dem_stage(const RunContext& ctx, const dem::Packing& packing, dem::Bond
 
   json j;
   std::vector<double> areas;
+  dem::WallAreas wall_areas;
+  const bool cells = s.dem.platen_contact == "cells";
   const dem::AreaOptions ao = area_options(s);
   if (ao.model == dem::AreaModel::exact) {
 #ifdef DEMFEM_HAVE_CGAL
@@ -358,6 +365,11 @@ json run_dem_stage(const RunContext& ctx, const dem::Packing& packing, dem::Bond
         areas[b] = it->second;
       }
     }
+    if (cells && d.wall_area_by_plane.size() != packing.size())
+      throw FileError(file +
+                      ": has no /spheres/wall_area_by_plane (written before it), which "
+                      "dem.platen_contact = \"cells\" needs: rerun demfem areas");
+    if (cells) wall_areas = d.wall_area_by_plane;
     j["bonds_without_face"] = without_face;
     j["faces_without_bond"] = long(d.faces.size()) - (long(bonds.size()) - without_face);
 #else
@@ -384,10 +396,11 @@ json run_dem_stage(const RunContext& ctx, const dem::Packing& packing, dem::Bond
   mo.shear_source = s.dem.shear_source == "strain" ? dem::ModelOptions::ShearSource::strain
                                                    : dem::ModelOptions::ShearSource::stress;
   mo.bound_shear_term = s.dem.bound_shear_term;
+  mo.platen_contact = cells ? dem::PlatenContact::cells : dem::PlatenContact::centres;
   const dem::Material material{s.material.E, s.material.nu, s.material.density};
   const std::size_t bond_count = bonds.size();
   const dem::UcsModel model =
-      dem::make_ucs_model(packing, std::move(bonds), std::move(areas), material, mo);
+      dem::make_ucs_model(packing, std::move(bonds), std::move(areas), material, mo, wall_areas);
 
   j["spheres"] = packing.size();
   j["bonds"] = bond_count;
@@ -403,6 +416,8 @@ json run_dem_stage(const RunContext& ctx, const dem::Packing& packing, dem::Bond
   j["skin_extra_terms"] = s.dem.skin_extra_terms;
   j["shear_source"] = s.dem.shear_source;
   j["bound_shear_term"] = s.dem.bound_shear_term;
+  j["platen_contact"] = s.dem.platen_contact;
+  j["wall_bonds"] = model.wall_bonds.size();
 
   dem::DemState state;
   std::string not_measured;  // why nothing is measured, empty if the state is an answer

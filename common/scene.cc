@@ -180,6 +180,14 @@ Scene parse_scene(const nlohmann::json& json, const std::string& source_path) {
     d.bound_shear_term = r.boolean("bound_shear_term", false);
     JsonReader::require(!(d.solver == "static" && d.bound_shear_term), r.key_path("solver"),
                         "\"static\" solves a linear law: bound_shear_term must be false");
+    d.platen_contact = r.choice("platen_contact", {"auto", "centres", "cells"}, "auto");
+    JsonReader::require(!(d.platen_contact == "cells" && d.area_model != "exact"),
+                        r.key_path("platen_contact"),
+                        "\"cells\" needs the cells' wall areas: set dem.area_model to \"exact\" "
+                        "(got \"" +
+                            d.area_model + "\")");
+    if (d.platen_contact == "auto")
+      d.platen_contact = d.area_model == "exact" ? "cells" : "centres";
     d.stress_relaxation = r.number("stress_relaxation", 1.0);
     JsonReader::require(d.stress_relaxation > 0 && d.stress_relaxation <= 1,
                         r.key_path("stress_relaxation"),

@@ -65,6 +65,7 @@ struct Scene {
     std::string shear_source = "stress";     // stress (the paper) | strain
     bool skin_extra_terms = true;            // extra terms on bonds of skin spheres
     bool bound_shear_term = false;           // bound Eq. 18's correction by |A tau|
+    std::string platen_contact = "auto";     // auto | centres | cells (cells: exact areas)
   } dem;
 
   struct Load {

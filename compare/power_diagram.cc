@@ -272,6 +272,7 @@ PowerDiagram compute_unscaled(const std::vector<std::array<double, 3>>& centres,
 
   d.cell_volume.assign(n, 0.0);
   d.wall_area.assign(n, 0.0);
+  d.wall_area_by_plane.assign(n, std::array<double, 6>{});
   d.face_area.assign(n, 0.0);
   d.face_count.assign(n, 0);
   std::int64_t unbounded_faces = 0;
@@ -345,6 +346,7 @@ PowerDiagram compute_unscaled(const std::vector<std::array<double, 3>>& centres,
       }
     } else {
       d.wall_area[ga] += area;
+      d.wall_area_by_plane[ga][wall_plane] += area;
     }
   };
 
@@ -428,6 +430,7 @@ PowerDiagram compute_unscaled(const std::vector<std::array<double, 3>>& centres,
       if (poly.size() < 3) continue;
       const double area = 0.5 * std::abs(vector_area2(poly)[a]);
       d.wall_area[i] += area;
+      d.wall_area_by_plane[i][k] += area;
       d.cell_volume[i] += area * inside_distance(ci, k, box) / 3;
     }
     if (cut) ++d.cut_cells;
@@ -457,6 +460,18 @@ PowerDiagram compute_unscaled(const std::vector<std::array<double, 3>>& centres,
     diag << "sum of wall areas " << sum_w << " differs from the box surface " << box_surface
          << " by " << d.wall_area_error << " relative; ";
     d.invariants_ok = false;
+  }
+  // Each plane is tiled by the caps of the cells that reach it.
+  for (int k = 0; k < 6; ++k) {
+    const int a = k >> 1;
+    const double plane_area = box[(a + 1) % 3] * box[(a + 2) % 3];
+    double sum_k = 0;
+    for (std::int64_t i = 0; i < n; ++i) sum_k += d.wall_area_by_plane[i][k];
+    if (!(std::abs(sum_k - plane_area) <= PowerDiagram::invariant_tolerance * plane_area)) {
+      diag << "wall areas on plane " << k << " sum to " << sum_k << ", the plane has " << plane_area
+           << "; ";
+      d.invariants_ok = false;
+    }
   }
   d.diagnostics = diag.str();
   if (!d.diagnostics.empty()) d.diagnostics.resize(d.diagnostics.size() - 2);
@@ -490,6 +505,8 @@ PowerDiagram compute_power_diagram(const std::vector<std::array<double, 3>>& cen
   for (PowerFace& f : d.faces) f.area *= g2;
   for (double& v : d.cell_volume) v *= g3;
   for (double& w : d.wall_area) w *= g2;
+  for (auto& planes : d.wall_area_by_plane)
+    for (double& w : planes) w *= g2;
   for (double& w : d.face_area) w *= g2;
   d.box = box;
   d.lattice_step = g;

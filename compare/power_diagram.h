@@ -21,8 +21,10 @@ struct PowerDiagram {
   std::array<double, 3> box{{0, 0, 0}};
   std::vector<PowerFace> faces;  // sphere-sphere faces, clipped by the box, sorted by (i, j)
   // Per sphere (N entries each).
-  std::vector<double> cell_volume;       // power cell inside the box, m^3
-  std::vector<double> wall_area;         // part of the cell boundary on the box walls, m^2
+  std::vector<double> cell_volume;  // power cell inside the box, m^3
+  std::vector<double> wall_area;    // part of the cell boundary on the box walls, m^2
+  // The same, plane by plane: x = 0, x = Lx, y = 0, y = Ly, z = 0, z = Lz (sums to wall_area).
+  std::vector<std::array<double, 6>> wall_area_by_plane;
   std::vector<double> face_area;         // sum of the areas of the faces in `faces`, m^2
   std::vector<std::int64_t> face_count;  // number of faces in `faces`
   std::vector<char> hidden;              // 1: no power cell (covered by bigger neighbours)

@@ -57,6 +57,12 @@ void write_power_diagram(const std::string& h5_path, const PowerDiagram& d) {
     f.write("/faces/area", area, {d.faces.size()});
     f.write("/spheres/cell_volume", d.cell_volume, {n});
     f.write("/spheres/wall_area", d.wall_area, {n});
+    if (d.wall_area_by_plane.size() == n) {
+      std::vector<double> planes;
+      planes.reserve(6 * n);
+      for (const auto& w : d.wall_area_by_plane) planes.insert(planes.end(), w.begin(), w.end());
+      f.write("/spheres/wall_area_by_plane", planes, {n, 6});
+    }
     f.write("/spheres/face_area", d.face_area, {n});
     f.write("/spheres/face_count", d.face_count, {n});
     f.write("/spheres/hidden", std::vector<std::int64_t>(d.hidden.begin(), d.hidden.end()), {n});
@@ -104,6 +110,18 @@ PowerDiagram read_power_diagram(const std::string& h5_path) {
         throw FileError(h5_path + ": /faces/pairs row " + std::to_string(m) +
                         " is not a pair i < j < " + std::to_string(n));
       d.faces.push_back({i, j, area[m]});
+    }
+    // Files written before the split by plane lack it: the platen wall bonds then cannot be
+    // built from them (the DEM stage says so), everything else can.
+    if (f.exists("/spheres/wall_area_by_plane")) {
+      const std::vector<double> planes = f.read_doubles("/spheres/wall_area_by_plane");
+      if (planes.size() != 6 * n)
+        throw FileError(h5_path + ": /spheres/wall_area_by_plane has " +
+                        std::to_string(planes.size()) + " values for " + std::to_string(n) +
+                        " spheres (6 each)");
+      d.wall_area_by_plane.resize(n);
+      for (std::size_t i = 0; i < n; ++i)
+        for (int k = 0; k < 6; ++k) d.wall_area_by_plane[i][std::size_t(k)] = planes[6 * i + k];
     }
     d.hidden.assign(hidden.begin(), hidden.end());
     d.hidden_count = 0;

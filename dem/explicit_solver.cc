@@ -23,6 +23,7 @@ DemState initial_state(const UcsModel& model) {
   s.previous_spring.assign(nb, {});
   s.normal_force.assign(nb, 0.0);
   s.tangential_force.assign(nb, {});
+  s.wall_normal_force.assign(model.wall_bonds.size(), 0.0);
   return s;
 }
 
@@ -114,6 +115,18 @@ void evaluate_bond_forces(const UcsModel& model, DemState& state, double dt,
       sum += l * stress_contribution(r.normal, r.force);
       if (rotations) moment += l * cross(r.normal, state.tangential_force[b]);
     }
+    // Wall bonds, with the lagged stress this sphere had before this evaluation.
+    for (int k = model.sphere_wall_offset[s]; k < model.sphere_wall_offset[s + 1]; ++k) {
+      const WallBond& w = model.wall_bonds[std::size_t(k)];
+      const Vec3 n = wall_normal(w.side);
+      const double platen_uz = -double(w.side) * state.platen_travel;
+      double fn = 0;
+      const Vec3 f = wall_bond_force(w, model, state.u[s], platen_uz, state.stress[s], fn);
+      state.wall_normal_force[std::size_t(k)] = fn;
+      force += f;
+      sum += w.gap * stress_contribution(n, f);
+      if (rotations) moment += w.gap * cross(n, f + fn * n);
+    }
     state.force[s] = force;
     if (rotations) state.moment[s] = moment;
     // The lagged stress that feeds the next evaluation (Eqs. 6, 18), optionally relaxed: a
@@ -152,6 +165,10 @@ double critical_time_step(const UcsModel& model) {
     translational[j] += k;
     rotational[i] += model.kt[b] * model.branch_i[b] * model.branch_i[b];
     rotational[j] += model.kt[b] * model.branch_j[b] * model.branch_j[b];
+  }
+  for (const WallBond& w : model.wall_bonds) {
+    translational[std::size_t(w.sphere)] += std::max(w.kn, w.kt);
+    rotational[std::size_t(w.sphere)] += w.kt * w.gap * w.gap;
   }
   double omega2 = 0;
   for (std::size_t s = 0; s < ns; ++s) {
@@ -254,6 +271,7 @@ ExplicitResult run_ucs_explicit(const UcsModel& model, const ExplicitOptions& op
       }
       s.u[i] += dt * v;
     }
+    s.platen_travel += dt * platen_velocity;  // as the platen spheres' u_z, bottom up
     if (rotations)
       for (std::size_t i = 0; i < ns; ++i) {
         s.omega[i] = keep * s.omega[i] + (gain * inv_inertia[i]) * s.moment[i];

@@ -24,13 +24,15 @@ struct ExplicitOptions {
 };
 
 struct DemState {
-  std::vector<Vec3> u, v, force;         // per sphere: displacement, velocity, net bond force
-  std::vector<Vec3> omega, moment;       // rotational DOFs (empty without rotations)
-  std::vector<SymTensor> stress;         // Eqs. 10-11 from the last force evaluation
-  std::vector<Vec3> shear_displacement;  // δ_t per bond, in the current tangent plane
-  std::vector<Vec3> previous_spring;     // (k_t δ_t) of the previous step (Eq. 18)
-  std::vector<double> normal_force;      // per bond, compression positive
-  std::vector<Vec3> tangential_force;    // per bond, on sphere i
+  std::vector<Vec3> u, v, force;          // per sphere: displacement, velocity, net bond force
+  std::vector<Vec3> omega, moment;        // rotational DOFs (empty without rotations)
+  std::vector<SymTensor> stress;          // Eqs. 10-11 from the last force evaluation
+  std::vector<Vec3> shear_displacement;   // δ_t per bond, in the current tangent plane
+  std::vector<Vec3> previous_spring;      // (k_t δ_t) of the previous step (Eq. 18)
+  std::vector<double> normal_force;       // per bond, compression positive
+  std::vector<Vec3> tangential_force;     // per bond, on sphere i
+  std::vector<double> wall_normal_force;  // per wall bond, compression positive
+  double platen_travel = 0;  // how far each platen has moved inwards (bottom up, top down), m
   struct BondResult {
     Vec3 force, normal;  // force on sphere i, current unit normal
   };

@@ -142,6 +142,22 @@ void write_dem_fields(const std::string& directory, const UcsModel& model, const
       std::vector<double> inclined(measurements.bond_inclined.begin(),
                                    measurements.bond_inclined.end());
       f.write("/bonds/inclined", inclined, {u64(nb)});
+      if (const std::size_t nw = model.wall_bonds.size(); nw > 0) {
+        std::vector<std::int64_t> sphere(nw), side(nw);
+        std::vector<double> area(nw), gap(nw);
+        for (std::size_t k = 0; k < nw; ++k) {
+          const WallBond& w = model.wall_bonds[k];
+          sphere[k] = w.sphere;
+          side[k] = w.side;
+          area[k] = w.area;
+          gap[k] = w.gap;
+        }
+        f.write("/wall_bonds/sphere", sphere, {u64(nw)});
+        f.write("/wall_bonds/side", side, {u64(nw)});
+        f.write("/wall_bonds/area", area, {u64(nw)});
+        f.write("/wall_bonds/gap", gap, {u64(nw)});
+        f.write("/wall_bonds/normal_force", state.wall_normal_force, {u64(nw)});
+      }
       f.write_attribute("/", "box",
                         std::vector<double>{model.packing.box.size.x, model.packing.box.size.y,
                                             model.packing.box.size.z});

@@ -78,6 +78,10 @@ UcsMeasurements measure_ucs(const UcsModel& model, const DemState& state,
     if (model.platen[i] > 0) m.reaction_top += state.force[i].z;     // pushed up by the specimen
     if (model.platen[i] < 0) m.reaction_bottom -= state.force[i].z;  // pushed down
   }
+  // A wall bond in compression pushes its platen outwards.
+  for (std::size_t k = 0; k < model.wall_bonds.size(); ++k)
+    (model.wall_bonds[k].side > 0 ? m.reaction_top : m.reaction_bottom) +=
+        state.wall_normal_force[k];
   m.E_macro =
       macro_young_modulus(0.5 * (m.reaction_top + m.reaction_bottom), L.x * L.y, options.strain);
 

@@ -55,6 +55,7 @@ class LinearNetwork {
       prescribed_[3 * i + 2] = -model.platen[i] * travel;  // top (+1) moves down, bottom up
       if (bonded) fixed[3 * i] = fixed[3 * i + 1] = 1;
     }
+    travel_ = travel;
     if (!bonded) pin_rigid_modes(fixed);
     long n = 0;
     for (std::size_t d = 0; d < 3 * ns; ++d)
@@ -109,18 +110,36 @@ class LinearNetwork {
             }
         }
     }
+    // A wall bond ties one sphere to a platen: a diagonal block only.
+    const double wall_kt_factor = model_.options.platens == Platens::bonded ? 1.0 : 0.0;
+    for (const WallBond& w : model_.wall_bonds) {
+      const Vec3 n = wall_normal(w.side);
+      const double kt = wall_kt_factor * w.kt;
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c <= r; ++c) {
+          const double k = (w.kn - kt) * n[r] * n[c] + (r == c ? kt : 0.0);
+          const long dr = dof_[3 * std::size_t(w.sphere) + r];
+          const long dc = dof_[3 * std::size_t(w.sphere) + c];
+          if (k != 0.0 && dr >= 0 && dc >= 0) t.emplace_back(std::max(dr, dc), std::min(dr, dc), k);
+        }
+    }
     Eigen::SparseMatrix<double> K(free_count_, free_count_);
     K.setFromTriplets(t.begin(), t.end());
     return K;
   }
 
+  // The platens' inward travel: the full one, or none (the linear part of the map).
+  double platen_travel(bool with_supports) const { return with_supports ? travel_ : 0.0; }
+
   // Bond forces at the displacements `u`, with the Poisson and shear terms evaluated from the
   // lagged stress `lag_stress` and the lagged displacements `lag_u` (Eqs. 6, 18); fills the
   // per-sphere net force and the Σ l ⊗ F sums.
-  void forces(const std::vector<Vec3>& u, const std::vector<SymTensor>& lag_stress,
+  // `travel`: how far the platens have moved inwards, for the wall bonds.
+  void forces(const std::vector<Vec3>& u, double travel, const std::vector<SymTensor>& lag_stress,
               const std::vector<Vec3>& lag_u, std::vector<Vec3>& force,
               std::vector<SymTensor>& stress_sum, std::vector<double>* normal_forces = nullptr,
-              std::vector<Vec3>* tangential_forces = nullptr) const {
+              std::vector<Vec3>* tangential_forces = nullptr,
+              std::vector<double>* wall_normal_forces = nullptr) const {
     const bool poisson = model_.options.law.poisson_term;
     const bool shear = model_.options.law.shear_term;
     const double nu = model_.material.nu;
@@ -157,6 +176,15 @@ class LinearNetwork {
       stress_sum[j] += model_.branch_j[b] * nf;
       if (normal_forces) (*normal_forces)[b] = fn;
       if (tangential_forces) (*tangential_forces)[b] = ft;
+    }
+    for (std::size_t k = 0; k < model_.wall_bonds.size(); ++k) {
+      const WallBond& w = model_.wall_bonds[k];
+      const std::size_t i = std::size_t(w.sphere);
+      double fn = 0;
+      const Vec3 f = wall_bond_force(w, model_, u[i], -double(w.side) * travel, lag_stress[i], fn);
+      force[i] += f;
+      stress_sum[i] += w.gap * stress_contribution(wall_normal(w.side), f);
+      if (wall_normal_forces) (*wall_normal_forces)[k] = fn;
     }
   }
 
@@ -196,6 +224,7 @@ class LinearNetwork {
   std::vector<long> dof_;
   std::vector<double> prescribed_;
   long free_count_ = 0;
+  double travel_ = 0;
 };
 
 // With k_n, k_t > 0 on every bond the springs' only zero-energy motions are the translations of
@@ -215,6 +244,11 @@ void check_every_cluster_supported(const UcsModel& model, const LinearNetwork& n
   for (std::size_t i = 0; i < ns; ++i)
     for (int c = 0; c < 3; ++c)
       if (net.dof(i, c) < 0) held[root(i)][c] = true;
+  for (const WallBond& w : model.wall_bonds) {  // a platen holds it in z (in x, y if bonded)
+    auto& h = held[root(std::size_t(w.sphere))];
+    h[2] = true;
+    if (model.options.platens == Platens::bonded) h[0] = h[1] = true;
+  }
   for (std::size_t i = 0; i < ns; ++i) {
     const auto& h = held[root(i)];
     if (!(h[0] && h[1] && h[2]))
@@ -332,7 +366,9 @@ class FixedPointMap {
         net_.displacements(u_scale_ * x.head(net_.free_count()), with_supports);
     const std::vector<SymTensor> lag_stress = stresses(x);
     // Forces with the free displacements at zero: the prescribed motion and the extra terms.
-    net_.forces(with_supports ? prescribed_only_ : at_rest_, lag_stress, lag_u, force_, sum_);
+    const double travel = net_.platen_travel(with_supports);
+    net_.forces(with_supports ? prescribed_only_ : at_rest_, travel, lag_stress, lag_u, force_,
+                sum_);
     Vector rhs(net_.free_count());
     for (std::size_t i = 0; i < model_.spheres(); ++i)
       for (int c = 0; c < 3; ++c)
@@ -340,7 +376,7 @@ class FixedPointMap {
     const Vector u_free = springs_.solve(rhs, solve_tolerance_);
     Vector out(size());
     out.head(net_.free_count()) = (1.0 / u_scale_) * u_free;
-    net_.forces(net_.displacements(u_free, with_supports), lag_stress, lag_u, force_, sum_);
+    net_.forces(net_.displacements(u_free, with_supports), travel, lag_stress, lag_u, force_, sum_);
     const long o = net_.free_count();
     for (std::size_t i = 0; i < model_.spheres(); ++i) {
       const SymTensor s = sphere_stress(model_, i, sum_[i]);
@@ -572,7 +608,9 @@ StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options)
     for (Vec3& u : s.u) u -= Vec3{mean.x, mean.y, 0.0};
   }
   std::vector<SymTensor> sum;
-  net.forces(s.u, s.stress, s.u, s.force, sum, &s.normal_force, &s.tangential_force);
+  s.platen_travel = net.platen_travel(true);
+  net.forces(s.u, s.platen_travel, s.stress, s.u, s.force, sum, &s.normal_force,
+             &s.tangential_force, &s.wall_normal_force);
   for (std::size_t b2 = 0; b2 < model.bonds.size(); ++b2) {
     const Vec3 n = net.normal(b2);
     const Vec3 du = s.u[model.bonds.j[b2]] - s.u[model.bonds.i[b2]];

@@ -29,12 +29,64 @@ std::array<double, 9> symmetric_pseudo_inverse(const SymTensor& f) {
   return out;
 }
 
+// platen_contact = cells. Each cell's faces on the box planes close its Eq. 11 volume (a wall
+// face at distance h adds A h / 3, as a bond's face does: Eq. 11 then is the cell's volume),
+// and a cell that reaches a platen plane without its centre on it meets the platen there
+// through a wall bond (the platen spheres are driven instead).
+void add_wall_bonds(UcsModel& m, const Packing& packing, const Material& material,
+                    const WallAreas& wall_areas) {
+  const std::size_t ns = packing.size();
+  const Vec3 L = packing.box.size;
+  const double G = shear_modulus(material.E, material.nu);
+  for (std::size_t s = 0; s < ns; ++s) {
+    const Vec3 p = packing.position[s];
+    const double R = packing.radius[s];
+    const double to_plane[6] = {p.x, L.x - p.x, p.y, L.y - p.y, p.z, L.z - p.z};
+    for (int k = 0; k < 6; ++k)
+      m.volume[s] += volume_contribution(wall_areas[s][k], std::max(0.0, to_plane[k]));
+    for (int k = 4; k < 6; ++k) {
+      const double A = wall_areas[s][k], h = to_plane[k];
+      // Round-off slivers of a cell that only touches the plane carry nothing.
+      if (m.platen[s] != 0 || !(A > 1e-12 * R * R) || !(h > 0)) continue;
+      WallBond w;
+      w.sphere = int(s);
+      w.side = k == 4 ? -1 : 1;
+      w.area = A;
+      w.gap = h;
+      w.kn = normal_stiffness(A, material.E, h);
+      w.kt = tangential_stiffness(A, G, h);
+      m.wall_bonds.push_back(w);
+    }
+    m.sphere_wall_offset[s + 1] = int(m.wall_bonds.size());
+  }
+}
+
 }  // namespace
 
+Vec3 wall_bond_force(const WallBond& w, const UcsModel& model, Vec3 u, double platen_uz,
+                     const SymTensor& stress, double& fn) {
+  const Vec3 n = wall_normal(w.side);
+  const bool extra = model.options.skin_extra_terms || !model.skin[std::size_t(w.sphere)];
+  const double indentation = dot(u - Vec3{0.0, 0.0, platen_uz}, n);
+  fn = normal_force(w.kn, indentation,
+                    model.options.law.poisson_term && extra
+                        ? poisson_force(w.area, model.material.nu, stress, n)
+                        : 0.0);
+  Vec3 f = -fn * n;
+  // A bonded platen holds the far end in place: the spring pulls the sphere back.
+  if (model.options.platens == Platens::bonded) f -= w.kt * (u - dot(u, n) * n);
+  return f;
+}
+
 UcsModel make_ucs_model(Packing packing, BondList bonds, std::vector<double> areas,
-                        const Material& material, const ModelOptions& options) {
+                        const Material& material, const ModelOptions& options,
+                        const WallAreas& wall_areas) {
   if (areas.size() != bonds.size())
     throw std::invalid_argument("area count does not match bond count");
+  const bool cells = options.platen_contact == PlatenContact::cells;
+  if (cells && wall_areas.size() != packing.size())
+    throw std::invalid_argument(
+        "platen contact through the cells needs each sphere's wall areas (exact areas)");
   UcsModel m;
   m.material = material;
   m.options = options;
@@ -57,6 +109,14 @@ UcsModel make_ucs_model(Packing packing, BondList bonds, std::vector<double> are
     m.volume[i] += volume_contribution(areas[b], m.branch_i[b]);
     m.volume[j] += volume_contribution(areas[b], m.branch_j[b]);
   }
+  m.platen.assign(ns, 0);
+  for (std::size_t s = 0; s < ns; ++s) {
+    const double z = packing.position[s].z, R = packing.radius[s];
+    if (z <= options.face_tolerance * R) m.platen[s] = -1;
+    if (z >= packing.box.size.z - options.face_tolerance * R) m.platen[s] = 1;
+  }
+  m.sphere_wall_offset.assign(ns + 1, 0);
+  if (cells) add_wall_bonds(m, packing, material, wall_areas);
   if (options.stress_estimate == ModelOptions::StressEstimate::fabric) {
     std::vector<SymTensor> fabric(ns);
     for (std::size_t b = 0; b < nb; ++b) {
@@ -64,6 +124,10 @@ UcsModel make_ucs_model(Packing packing, BondList bonds, std::vector<double> are
       const SymTensor nn = symmetric_outer(n, n);
       fabric[bonds.i[b]] += (areas[b] * m.branch_i[b]) * nn;
       fabric[bonds.j[b]] += (areas[b] * m.branch_j[b]) * nn;
+    }
+    for (const WallBond& w : m.wall_bonds) {
+      const Vec3 n = wall_normal(w.side);
+      fabric[std::size_t(w.sphere)] += (w.area * w.gap) * symmetric_outer(n, n);
     }
     m.inverse_fabric.resize(ns);
     for (std::size_t s = 0; s < ns; ++s) m.inverse_fabric[s] = symmetric_pseudo_inverse(fabric[s]);
@@ -82,7 +146,6 @@ UcsModel make_ucs_model(Packing packing, BondList bonds, std::vector<double> are
   constexpr double pi = 3.14159265358979323846;
   m.mass.resize(ns);
   m.inertia.resize(ns);
-  m.platen.assign(ns, 0);
   m.skin.assign(ns, 0);
   for (std::size_t s = 0; s < ns; ++s) {
     const double R = packing.radius[s];
@@ -91,9 +154,6 @@ UcsModel make_ucs_model(Packing packing, BondList bonds, std::vector<double> are
         options.mass == MassModel::representative && m.volume[s] > 0 ? m.volume[s] : sphere_volume;
     m.mass[s] = material.density * v * options.mass_scaling;
     m.inertia[s] = 0.4 * m.mass[s] * R * R;
-    const double z = packing.position[s].z;
-    if (z <= options.face_tolerance * R) m.platen[s] = -1;
-    if (z >= packing.box.size.z - options.face_tolerance * R) m.platen[s] = 1;
     const Vec3 p = packing.position[s], L = packing.box.size;
     const double to_face = std::min({p.x, p.y, p.z, L.x - p.x, L.y - p.y, L.z - p.z});
     m.skin[s] = to_face < R * (1.0 + options.face_tolerance);

@@ -25,6 +25,12 @@ struct LawOptions {
 
 enum class MassModel { sphere, representative };  // own volume, or ρ V of Eq. 11 (Appendix B)
 enum class Platens { frictionless, bonded };
+// How the platens meet the specimen. `centres` (the paper): the spheres whose centre lies on a
+// platen plane are driven, nothing else touches the platens. `cells`: as well, every other
+// sphere whose power cell reaches a platen plane is joined to that platen by a wall bond through
+// the cell's face on it, and every cell's faces on the box walls close its Eq. 11 volume
+// (needs the cells' wall areas: exact areas; docs/dem.md).
+enum class PlatenContact { centres, cells };
 
 struct ModelOptions {
   LawOptions law;
@@ -46,7 +52,24 @@ struct ModelOptions {
   bool skin_extra_terms = true;
   // Bound Eq. 18's correction by |A τ| (bounded_shear_force, the authors' code).
   bool bound_shear_term = false;
+  PlatenContact platen_contact = PlatenContact::centres;
 };
+
+// A sphere joined to a platen through its cell's face on the platen plane (platen_contact =
+// cells): a bond of that face's area A and length h (centre to plane) whose far end moves with
+// the platen. Its normal n points from the centre to the platen; its tangential spring acts only
+// with bonded platens, and it has no Eq. 18 term (the platen has no stress of its own).
+struct WallBond {
+  int sphere = 0;
+  std::int8_t side = 0;   // −1 bottom platen (z = 0), +1 top (z = Lz)
+  double area = 0;        // m², the cell's face on the platen plane
+  double gap = 0;         // h, m: centre to the plane; also the bond's branch |l|
+  double kn = 0, kt = 0;  // Eq. 7 and Eq. 16 with L0 = h
+};
+
+// Per sphere, its power cell's area on each box plane: x = 0, x = Lx, y = 0, y = Ly, z = 0,
+// z = Lz (compare::PowerDiagram::wall_area_by_plane).
+using WallAreas = std::vector<std::array<double, 6>>;
 
 struct UcsModel {
   Packing packing;
@@ -70,13 +93,30 @@ struct UcsModel {
   // scattered (deterministic in parallel).
   std::vector<int> sphere_bond_offset, sphere_bonds;
   std::vector<double> sphere_bond_branch;  // |l| of the sphere's end, per entry
+  // Wall bonds (platen_contact = cells), sorted by sphere; sphere s owns
+  // [sphere_wall_offset[s], sphere_wall_offset[s + 1]) (all zero without wall bonds).
+  std::vector<WallBond> wall_bonds;
+  std::vector<int> sphere_wall_offset;
 
   std::size_t spheres() const { return packing.size(); }
 };
 
 // Builds stiffnesses, Eq. 11 volumes, masses and platen flags; areas are given per bond.
+// `wall_areas` (per sphere, or empty) is required by platen_contact = cells and unused otherwise.
 UcsModel make_ucs_model(Packing packing, BondList bonds, std::vector<double> areas,
-                        const Material& material, const ModelOptions& options);
+                        const Material& material, const ModelOptions& options,
+                        const WallAreas& wall_areas = {});
+
+// The wall bond's normal: from the centre to the platen of `side` (−1 bottom, +1 top).
+inline Vec3 wall_normal(std::int8_t side) {
+  return {0.0, 0.0, double(side)};
+}
+
+// Eq. 6 for a wall bond: F_n = k_n δ_n + Poisson term from the sphere's own stress, with
+// δ_n = (u_i − u_platen)·n (compression positive). Returns the force on the sphere, plus the
+// tangential spring toward the platen's (fixed) position when the platens are bonded.
+Vec3 wall_bond_force(const WallBond& wall, const UcsModel& model, Vec3 u, double platen_uz,
+                     const SymTensor& stress, double& normal_force);
 
 // The displacement gradient H_ab = ∂u_a/∂x_b around each sphere: least squares over its bonded
 // neighbours, H = (Σ Δu ⊗ d)(Σ d ⊗ d)⁻¹ with d = X_j − X_i (exact for a uniform field). Row-major.

@@ -169,6 +169,37 @@ TEST(PowerDiagram, BodyCentredCubicTruncatedOctahedra) {
       ++cells;
     }
   EXPECT_GT(cells, 0);
+  // The bottom plane z = 0 cuts the corner-lattice cells through their centres (an octagon,
+  // |x|, |y| <= a/2 and |x| + |y| <= 3a/4: 7a²/8) and touches the cells of the body centres at
+  // z = a/2 with their square face (|x| + |y| <= a/4: a²/8). Every plane is tiled by its caps.
+  int on_plane = 0, touching = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const double x = p.position[i][0], y = p.position[i][1], z = p.position[i][2];
+    double sum = 0;
+    for (int k = 0; k < 6; ++k) sum += d.wall_area_by_plane[i][k];
+    EXPECT_NEAR(sum, d.wall_area[i], 1e-12 * a * a);
+    if (x < 0.99 * a || x > p.box.size[0] - 0.99 * a || y < 0.99 * a ||
+        y > p.box.size[1] - 0.99 * a)
+      continue;
+    if (z == 0) {
+      EXPECT_NEAR(d.wall_area_by_plane[i][4], 7.0 / 8.0 * a * a, 1e-12 * a * a);
+      ++on_plane;
+    } else if (std::abs(z - 0.5 * a) < 1e-12) {
+      EXPECT_NEAR(d.wall_area_by_plane[i][4], a * a / 8.0, 1e-12 * a * a);
+      EXPECT_EQ(d.wall_area_by_plane[i][5], 0.0);
+      ++touching;
+    } else {
+      EXPECT_EQ(d.wall_area_by_plane[i][4], 0.0);
+    }
+  }
+  EXPECT_GT(on_plane, 0);
+  EXPECT_GT(touching, 0);
+  for (int k = 0; k < 6; ++k) {
+    const int axis = k >> 1;
+    double sum = 0;
+    for (std::size_t i = 0; i < p.size(); ++i) sum += d.wall_area_by_plane[i][k];
+    EXPECT_NEAR(sum, p.box.size[(axis + 1) % 3] * p.box.size[(axis + 2) % 3], 1e-12) << k;
+  }
 }
 
 // Random centres (some on the faces, edges and corners), radii +-30 %, overlapping.
@@ -296,6 +327,7 @@ TEST(PowerDiagramFile, RoundTrip) {
   }
   EXPECT_EQ(back.cell_volume, d.cell_volume);
   EXPECT_EQ(back.wall_area, d.wall_area);
+  EXPECT_EQ(back.wall_area_by_plane, d.wall_area_by_plane);
   EXPECT_EQ(back.face_area, d.face_area);
   EXPECT_EQ(back.face_count, d.face_count);
   EXPECT_EQ(back.hidden, d.hidden);
