@@ -114,10 +114,17 @@ def main():
                 jobs.append(((name, "alpha"), scene, os.path.join(args.runs, name)))
                 jobs.append(((name, "exact"), *variant_scene(args, scene, name, "exact",
                                                               {"dem": {"area_model": "exact"}})))
-                jobs.append(((name, "cells"), *variant_scene(
-                    args, scene, name, "cells",
-                    {"packing": {"bonds": "power_faces"},
-                     "dem": {"area_model": "exact", "solver": "static"}})))
+                cells = {"packing": {"bonds": "power_faces"},
+                         "dem": {"area_model": "exact", "solver": "static"}}
+                jobs.append(((name, "cells"), *variant_scene(args, scene, name, "cells", cells)))
+                if law == "improved":  # the shear term from the strain of the surroundings
+                    jobs.append(((name, "cells_strain"), *variant_scene(
+                        args, scene, name, "cells-strain",
+                        {**cells, "dem": {**cells["dem"], "shear_source": "strain"}})))
+                if packing == "random":  # the platens touching only the centres on their planes
+                    jobs.append(((name, "cells_centres"), *variant_scene(
+                        args, scene, name, "cells-centres",
+                        {**cells, "dem": {**cells["dem"], "platen_contact": "centres"}})))
     results = run_all(args, jobs)
     rows = []
     for name, packing, law, nu in names:
@@ -125,6 +132,8 @@ def main():
         d = s.get("dem", {})
         xd = results[(name, "exact")].get("dem", {})
         cd = results[(name, "cells")].get("dem", {})
+        sd = results.get((name, "cells_strain"), {}).get("dem", {})
+        pd = results.get((name, "cells_centres"), {}).get("dem", {})
         measure = PAPER_MEASURE[packing]
         row = {
             "scene": name, "packing": packing, "law": law, "nu_input": nu,
@@ -145,13 +154,72 @@ def main():
             "cells_converged": cd.get("converged"),
             "cells_E_error": cd.get("E_error"), "cells_nu_error": cd.get(measure + "_error"),
             "cells_nu_faces_error": cd.get("nu_faces_error"),
+            "cells_E_interior_error": cd.get("E_interior_error"),
+            "cells_nu_interior_error": cd.get("nu_interior_error"),
+            "cells_wall_bonds": cd.get("wall_bonds"),
             "cells_solve_seconds": cd.get("solve_seconds"),
+            "cells_strain_converged": sd.get("converged"),
+            "cells_strain_E_error": sd.get("E_error"),
+            "cells_strain_nu_error": sd.get(measure + "_error"),
+            "cells_strain_nu_faces_error": sd.get("nu_faces_error"),
+            "cells_centres_converged": pd.get("converged"),
+            "cells_centres_E_error": pd.get("E_error"),
+            "cells_centres_nu_error": pd.get(measure + "_error"),
+            "cells_centres_E_interior_error": pd.get("E_interior_error"),
             "wall_seconds": round(s.get("wall", 0), 1), "error": s.get("error"),
             "commit": s.get("demfem", {}).get("commit"),
         }
         rows.append(row)
     write(rows, args.out)
     print(f"paper_tables: {len(jobs)} runs in {(time.time() - start) / 60:.1f} min", file=sys.stderr)
+
+
+def differences(rows):
+    """Where the random packing's figures differ from the paper's, and what the runs show
+    causes it: every number is read from the rows."""
+    out = ["## Where the random packing differs from the paper, and why", ""]
+    for nu in (0.2, 0.35):
+        r = next((x for x in rows if x["packing"] == "random" and x["law"] == "improved"
+                  and x["nu_input"] == nu), None)
+        st = next((x for x in rows if x["packing"] == "random" and x["law"] == "standard"
+                   and x["nu_input"] == nu), None)
+        if r is None or st is None:
+            continue
+        items = [f"**ν = {nu}.**"]
+        if not r["stable"]:
+            items.append(
+                f"The improved law on the paper's reading (gap bonds, α areas) explodes at step "
+                f"{r['unstable_step']}, where the paper reports E {r['paper_E_error_pct']:+.1f} % and ν "
+                f"{r['paper_nu_error_pct']:+.1f} %: on those areas the law has no fixed point (the "
+                "lagged update's gain is above 1, reports/random-study.md), so no solver can settle it.")
+        if r["cells_converged"]:
+            items.append(
+                f"On exact cells it gives E {pct(r['cells_E_error'])} and ν {pct(r['cells_nu_error'])} "
+                f"(diagonal; {pct(r['cells_nu_faces_error'])} by the side faces), the interior "
+                f"E {pct(r['cells_E_interior_error'])} and ν {pct(r['cells_nu_interior_error'])}.")
+        if r["cells_centres_converged"] and r["cells_converged"]:
+            items.append(
+                f"With the platens driving only the {r['spheres']} spheres' centres on their planes "
+                f"(`platen_contact = centres`) the same cells give E {pct(r['cells_centres_E_error'])} "
+                f"while the interior keeps {pct(r['cells_centres_E_interior_error'])}: the "
+                f"{r['cells_wall_bonds']} cells that reach a platen without their centre on it carry "
+                "no load there, a soft layer at each platen. Their wall bonds remove it "
+                f"(E {pct(r['cells_centres_E_error'])} → {pct(r['cells_E_error'])}).")
+        if r["cells_strain_converged"]:
+            items.append(
+                f"The strain source of the shear term gives E {pct(r['cells_strain_E_error'])} and ν "
+                f"{pct(r['cells_strain_nu_error'])} on the same cells.")
+        if st["stable"]:
+            items.append(
+                f"The standard law's deficits (E {pct(st['E_error'])}, ν {pct(st['nu_error'])} against "
+                f"the paper's {st['paper_E_error_pct']:+.1f} % and {st['paper_nu_error_pct']:+.1f} %) "
+                f"are of the paper's kind; the gap to its E is the bond network: on exact cells the "
+                f"standard law gives E {pct(st['cells_E_error'])}.")
+        out += ["- " + " ".join(items)]
+    out += ["- The diagonal ν is Eq. 26 between two spheres only: over other seeds of the same "
+            "specimen it scatters by several per cent (reports/random-study.md), the side-face "
+            "measure by about one.", ""]
+    return out
 
 
 def write(rows, out):
@@ -170,13 +238,17 @@ def write(rows, out):
              "last two columns rerun the same scene on the exact power-diagram areas "
              "(`dem.area_model = exact`, CGAL). The last three rerun it on exact cells with the static "
              "solver: bonds = the power-diagram faces (`packing.bonds = power_faces`), exact areas, "
-             "`dem.solver = static` (ν by the paper's measure, then by the side faces). The runs "
+             "`dem.solver = static`, the platens meeting every cell that reaches them "
+             "(`dem.platen_contact = cells`, the default with exact areas; ν by the paper's "
+             "measure, then by the side faces); for the improved law the last two rerun that with "
+             "the shear term's source switched to the strain of the surroundings "
+             "(`dem.shear_source = strain`, docs/dem.md). The runs "
              "go two at a time with one thread each (`--jobs`); \"wall s\" is a run's own time. "
              "reports/random-study.md varies the random specimen further.", ""]
     for nu in (0.2, 0.35):
         lines += [f"## ν = {nu} (Table {2 if nu == 0.2 else 3})", "",
-                  "| packing | law | E error | paper | ν error | paper | ν measure | ν diag | ν bonds | ν faces | E interior | ν interior | steps | wall s | exact areas: E | exact: ν | exact cells, static: E | ν | ν faces |",
-                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+                  "| packing | law | E error | paper | ν error | paper | ν measure | ν diag | ν bonds | ν faces | E interior | ν interior | steps | wall s | exact areas: E | exact: ν | exact cells, static: E | ν | ν faces | strain source: E | ν |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for r in rows:
             if r["nu_input"] != nu:
                 continue
@@ -193,6 +265,12 @@ def write(rows, out):
             else:
                 exact += (f" {pct(r['cells_E_error'])} | {pct(r['cells_nu_error'])} | "
                           f"{pct(r['cells_nu_faces_error'])} |")
+            if r["cells_strain_converged"] is None:
+                exact += " | |"
+            elif not r["cells_strain_converged"]:
+                exact += " no fixed point | |"
+            else:
+                exact += f" {pct(r['cells_strain_E_error'])} | {pct(r['cells_strain_nu_error'])} |"
             if r["error"]:
                 lines.append(f"| {r['packing']} | {r['law']} | error: {r['error']} |||||||||||| {r['wall_seconds']} |")
                 continue
@@ -206,6 +284,7 @@ def write(rows, out):
                 f"{pct(r['nu_diagonal_error'])} | {pct(r['nu_bonds_error'])} | {pct(r['nu_faces_error'])} | "
                 f"{pct(r['E_interior_error'])} | {pct(r['nu_interior_error'])} | {r['steps']}{conv} | {r['wall_seconds']} " + exact)
         lines.append("")
+    lines += differences(rows)
     lines += ["Specimens: " + "; ".join(sorted({f"{r['packing']} {r['spheres']} spheres, coordination {r['coordination']:.2f}" for r in rows if r['spheres']})) + ".", ""]
     with open(out + ".md", "w") as f:
         f.write("\n".join(lines) + "\n")

@@ -37,6 +37,10 @@ READINGS = [
      {"packing.bonds": "power_faces", "dem.area_model": "exact"}),
     ("exact_cells_improved_static", "exact cells, improved (stress source = paper), static",
      {"packing.bonds": "power_faces", "dem.area_model": "exact", "dem.solver": "static", "dem.static_gain": "always"}),
+    ("exact_cells_centres_static",
+     "exact cells, improved (stress source), platens on the centres only, static",
+     {"packing.bonds": "power_faces", "dem.area_model": "exact", "dem.solver": "static",
+      "dem.static_gain": "always", "dem.platen_contact": "centres"}),
     ("exact_cells_strain_static", "exact cells, improved (strain source), static",
      {"packing.bonds": "power_faces", "dem.area_model": "exact", "dem.solver": "static", "dem.static_gain": "always",
       "dem.shear_source": "strain"}),
@@ -50,6 +54,9 @@ SPECIMENS = [
     ("uniform_d2", "uniform d ± 20 %, mean d 2 cm, porosity 0.36 (clipped)",
      {"distribution": "uniform", "spread": 0.2, "count": 0, "porosity": 0.36}),
 ]
+# Seed scatter of the paper-reading specimen (exact cells, static): the seeds besides the
+# paper-reading one, 20150611.
+SEEDS = [1, 2, 3]
 MEASURES = ["E_error", "nu_diagonal_error", "nu_bonds_error", "nu_faces_error",
             "E_interior_error", "nu_interior_error"]
 
@@ -147,6 +154,17 @@ def main():
                 sc["name"] = name
                 jobs.append(("specimen", f"{key}_{source}", f"{label}, {source} source", nu, sc,
                              name))
+        for seed in SEEDS:
+            for source in ("stress", "strain"):
+                sc = copy.deepcopy(base)
+                sc["material"]["nu"] = nu
+                sc["packing"].update({"seed": seed, "bonds": "power_faces"})
+                sc["dem"].update({"area_model": "exact", "solver": "static",
+                                  "shear_source": source})
+                name = f"seed{seed}_{source}_nu{int(nu * 100)}"
+                sc["name"] = name
+                jobs.append(("seed", f"seed{seed}_{source}", f"seed {seed}, {source} source", nu,
+                             sc, name))
     # The 1 cm specimen (92,088 spheres) takes minutes to generate: make it once, then share it.
     fine = [j for j in jobs if j[1].startswith("lognormal_d1")]
     if fine:
@@ -198,13 +216,21 @@ def write(rows, out):
              "bond a face of the box-clipped power diagram and every face a bond. *Static*: "
              "`dem.solver = static`, the law's fixed point by GMRES; *gain*: the spectral radius "
              "estimate of the lagged update (above 1 the explicit scheme cannot settle). "
-             "Interior = spheres two mean diameters from every face.", ""]
+             "Interior = spheres two mean diameters from every face. With exact areas the "
+             "platens meet every cell that reaches them (`dem.platen_contact = cells`, the "
+             "default): a sphere whose cell touches a platen without its centre on the platen "
+             "plane is joined to it by a wall bond through that face; *platens on the centres "
+             "only* drives just the spheres whose centre lies on a platen plane (docs/dem.md).",
+             ""]
     for nu in (0.2, 0.35):
         lines += [f"## Readings and variants, ν = {nu}", "", head, rule]
         lines += [line(r) for r in rows if r["table"] == "reading" and r["nu_input"] == nu]
         lines += ["", f"## Independence of size and distribution (exact cells, static), ν = {nu}",
                   "", head, rule]
         lines += [line(r) for r in rows if r["table"] == "specimen" and r["nu_input"] == nu]
+        lines += ["", f"## Seed scatter of the paper-reading specimen (exact cells, static), "
+                  f"ν = {nu}", "", head, rule]
+        lines += [line(r) for r in rows if r["table"] == "seed" and r["nu_input"] == nu]
         lines.append("")
     with open(out + ".md", "w") as f:
         f.write("\n".join(lines) + "\n")
