@@ -1,15 +1,18 @@
 # The demfem executable joins the stages; it is the only place where dem/, fem/ and compare/ meet.
 find_package(CLI11 REQUIRED)
-execute_process(COMMAND git rev-parse --short=12 HEAD WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
-                OUTPUT_VARIABLE DEMFEM_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-if(NOT DEMFEM_GIT_COMMIT)
-  set(DEMFEM_GIT_COMMIT unknown)
-endif()
+# The commit in every summary.json: looked up at each build, so a rebuilt binary never reports
+# the commit it was configured at.
+set(DEMFEM_COMMIT_SOURCE ${CMAKE_CURRENT_BINARY_DIR}/commit_id.cc)
+add_custom_target(demfem_commit_id
+                  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+                          -DOUTPUT=${DEMFEM_COMMIT_SOURCE} -P ${CMAKE_CURRENT_SOURCE_DIR}/commit_id.cmake
+                  BYPRODUCTS ${DEMFEM_COMMIT_SOURCE}
+                  COMMENT "" VERBATIM)
 
-add_library(demfem_pipeline STATIC pipeline.cc sweep.cc mpi_session.cc)
+add_library(demfem_pipeline STATIC pipeline.cc sweep.cc mpi_session.cc ${DEMFEM_COMMIT_SOURCE})
+add_dependencies(demfem_pipeline demfem_commit_id)
 target_include_directories(demfem_pipeline PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(demfem_pipeline PUBLIC demfem_compare demfem_dem_io demfem_dem demfem_common demfem_h5 MPI::MPI_C)
-target_compile_definitions(demfem_pipeline PRIVATE DEMFEM_GIT_COMMIT="${DEMFEM_GIT_COMMIT}")
 target_compile_options(demfem_pipeline PRIVATE ${DEMFEM_WARNINGS})
 if(TARGET demfem_fem)
   find_package(deal.II 9.4 REQUIRED HINTS ${DEAL_II_DIR} /usr/share/cmake/deal.II)

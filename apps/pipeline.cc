@@ -31,9 +31,8 @@
 #include "compare/power_diagram.h"
 #endif
 
-#ifndef DEMFEM_GIT_COMMIT
-#define DEMFEM_GIT_COMMIT "unknown"
-#endif
+// The commit the binary was built from (commit_id.cc, written at every build).
+extern const char* const demfem_git_commit;
 
 namespace demfem {
 namespace {
@@ -211,7 +210,7 @@ json provenance(const RunContext& ctx) {
   json p;
   p["scene_file"] = ctx.scene.source_path;
   p["scene"] = ctx.scene.json;
-  p["commit"] = DEMFEM_GIT_COMMIT;
+  p["commit"] = demfem_git_commit;
 #if defined(__clang__)
   p["compiler"] = std::string("clang ") + __clang_version__;
 #elif defined(__GNUC__)

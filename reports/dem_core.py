@@ -64,6 +64,17 @@ def main():
         if s:
             commits.add(s["demfem"]["commit"])
             out.append(row(name, s))
+    # The paper's staggered cube on exact areas, from reports/paper_tables.py's runs.
+    exact = summary(os.path.join(ROOT, "runs", "paper-exact", "staggered_nu20_improved"))
+    if exact and exact["dem"].get("stable"):
+        d = exact["dem"]
+        commits.add(exact["demfem"]["commit"])
+        worst_nu = max(abs(d[k]) for k in ("nu_diagonal_error", "nu_bonds_error", "nu_faces_error"))
+        exact_text = (f"the same cube gives E {pct(d['E_error'])} and ν within "
+                      f"{100 * worst_nu:.1f} % by every measure (platens meeting every cell that "
+                      f"reaches them, `dem.platen_contact = {d.get('platen_contact', 'centres')}`)")
+    else:
+        exact_text = "the same cube (runs/paper-exact/, made by reports/paper_tables.py) gives"
     out += ["",
             "Reading: with α areas every one of the 14 bonds of an interior sphere gets the same "
             "area α(14)·4πR*²/14 = 0.991 cm² (d = 2 cm), where the exact power cell (a truncated "
@@ -73,8 +84,8 @@ def main():
             "expansion at the top and bottom' the paper mentions: E interior is above E_macro), "
             "and their share falls like 1/size, so E_macro climbs from +1 % (7 a side) to +5.3 % "
             "(26 a side, the paper's cube) towards the interior's figure. With the exact "
-            "power-diagram areas (CGAL, `dem.area_model = exact`) the same cube gives E −1.1 % "
-            "and ν within 2 % by every measure: the error is the α estimate's distribution of "
+            f"power-diagram areas (CGAL, `dem.area_model = exact`) {exact_text}: the error "
+            "is the α estimate's distribution of "
             "area among the bonds, not the boundary. The paper's +0.7 % on this packing is not "
             "reproduced by a consistent reading of Eqs. 20–24; a softer skin (Kratos treats skin "
             "spheres apart) could offset the interior's +6.8 % on one specimen size only.", "",

@@ -199,7 +199,7 @@ def differences(rows):
                 f"E {pct(r['cells_E_interior_error'])} and ν {pct(r['cells_nu_interior_error'])}.")
         if r["cells_centres_converged"] and r["cells_converged"]:
             items.append(
-                f"With the platens driving only the {r['spheres']} spheres' centres on their planes "
+                "With the platens driving only the spheres whose centres lie on their planes "
                 f"(`platen_contact = centres`) the same cells give E {pct(r['cells_centres_E_error'])} "
                 f"while the interior keeps {pct(r['cells_centres_E_interior_error'])}: the "
                 f"{r['cells_wall_bonds']} cells that reach a platen without their centre on it carry "
@@ -211,15 +211,39 @@ def differences(rows):
                 f"{pct(r['cells_strain_nu_error'])} on the same cells.")
         if st["stable"]:
             items.append(
-                f"The standard law's deficits (E {pct(st['E_error'])}, ν {pct(st['nu_error'])} against "
-                f"the paper's {st['paper_E_error_pct']:+.1f} % and {st['paper_nu_error_pct']:+.1f} %) "
-                f"are of the paper's kind; the gap to its E is the bond network: on exact cells the "
-                f"standard law gives E {pct(st['cells_E_error'])}.")
+                f"The standard law keeps large deficits: E {pct(st['E_error'])} and ν "
+                f"{pct(st['nu_error'])} on the paper's reading (the paper: "
+                f"{st['paper_E_error_pct']:+.1f} % and {st['paper_nu_error_pct']:+.1f} %), E "
+                f"{pct(st['cells_E_error'])} and ν {pct(st['cells_nu_error'])} on exact cells; its "
+                "E deficit depends on the bonds and areas, which the paper does not fix.")
         out += ["- " + " ".join(items)]
-    out += ["- The diagonal ν is Eq. 26 between two spheres only: over other seeds of the same "
-            "specimen it scatters by several per cent (reports/random-study.md), the side-face "
-            "measure by about one.", ""]
+    out += seed_scatter()
     return out
+
+
+def seed_scatter():
+    """The seed table of reports/random-study.csv (exact cells, static), if it exists."""
+    path = os.path.join(ROOT, "reports", "random-study.csv")
+    if not os.path.exists(path):
+        return ["- The diagonal ν is Eq. 26 between two spheres only; reports/random_study.py "
+                "measures its scatter over seeds.", ""]
+    rows = [r for r in csv.DictReader(open(path)) if r.get("table") == "seed" and not r["error"]]
+    out = []
+    for source in ("stress", "strain"):
+        for nu in ("0.2", "0.35"):
+            sel = [r for r in rows if r["key"].endswith("_" + source) and r["nu_input"] == nu]
+            if not sel:
+                continue
+            span = lambda m: (f"{100 * min(float(r[m]) for r in sel):+.1f} % to "
+                              f"{100 * max(float(r[m]) for r in sel):+.1f} %")
+            out.append(f"{source} source at ν = {nu}: E {span('E_error')}, ν diagonal "
+                       f"{span('nu_diagonal_error')}, ν faces {span('nu_faces_error')}")
+    if not out:
+        return [""]
+    return ["- Other seeds of the same specimen (exact cells, static; " +
+            f"{len({r['key'].split('_')[0] for r in rows})} seeds, reports/random-study.md): " +
+            "; ".join(out) + ". The diagonal ν is Eq. 26 between two spheres only: a corner "
+            "sphere held by a few bonds can move it by tens of per cent.", ""]
 
 
 def write(rows, out):
