@@ -81,8 +81,10 @@ def run(demfem, scene, runs, name, reuse):
     json.dump(scene, open(path, "w"), indent=2)
     print(f"running {name} ...", file=sys.stderr, flush=True)
     start = time.time()
+    # One OpenMP thread a run: the runs go --jobs at a time, and more threads than cores make
+    # OpenMP's waiting threads spin against each other (an explicit run took six times longer).
     p = subprocess.run([demfem, "run", path, "--out", out, "--quiet"], capture_output=True,
-                       text=True)
+                       text=True, env=dict(os.environ, OMP_NUM_THREADS="1"))
     wall = time.time() - start
     if p.returncode != 0:
         return {"error": p.stderr.strip().splitlines()[-1] if p.stderr.strip() else "failed",
