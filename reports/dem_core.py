@@ -69,10 +69,11 @@ def main():
     if exact and exact["dem"].get("stable"):
         d = exact["dem"]
         commits.add(exact["demfem"]["commit"])
-        worst_nu = max(abs(d[k]) for k in ("nu_diagonal_error", "nu_bonds_error", "nu_faces_error"))
-        exact_text = (f"the same cube gives E {pct(d['E_error'])} and ν within "
-                      f"{100 * worst_nu:.1f} % by every measure (platens meeting every cell that "
-                      f"reaches them, `dem.platen_contact = {d.get('platen_contact', 'centres')}`)")
+        exact_text = (f"the same cube gives E {pct(d['E_error'])}, ν {pct(d['nu_bonds_error'])} "
+                      f"by the bonds and {pct(d['nu_faces_error'])} by the faces (platens meeting "
+                      "every cell that reaches them, `dem.platen_contact = "
+                      f"{d.get('platen_contact', 'centres')}`; the diagonal, between two corner "
+                      f"spheres, {pct(d['nu_diagonal_error'])}: docs/dem.md)")
     else:
         exact_text = "the same cube (runs/paper-exact/, made by reports/paper_tables.py) gives"
     out += ["",
