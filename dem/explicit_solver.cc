@@ -125,7 +125,7 @@ void evaluate_bond_forces(const UcsModel& model, DemState& state, double dt,
       state.wall_normal_force[std::size_t(k)] = fn;
       force += f;
       sum += w.gap * stress_contribution(n, f);
-      if (rotations) moment += w.gap * cross(n, f + fn * n);
+      if (rotations) moment += w.gap * cross(n, f);  // n × n = 0: the tangential part's moment
     }
     state.force[s] = force;
     if (rotations) state.moment[s] = moment;

@@ -142,9 +142,11 @@ def main():
             name = f"{key}_nu{int(nu * 100)}"
             sc["name"] = name
             jobs.append(("reading", key, label, nu, sc, name))
-        for key, label, pchanges in SPECIMENS:
-            if key == "lognormal_d1" and args.skip_fine:
-                continue
+        # Exact cells, static, both shear-term sources: other specimens, then other seeds.
+        variants = [("specimen", key, label, pchanges) for key, label, pchanges in SPECIMENS
+                    if not (key == "lognormal_d1" and args.skip_fine)]
+        variants += [("seed", f"seed{seed}", f"seed {seed}", {"seed": seed}) for seed in SEEDS]
+        for table, key, label, pchanges in variants:
             for source in ("stress", "strain"):
                 sc = copy.deepcopy(base)
                 sc["material"]["nu"] = nu
@@ -154,19 +156,7 @@ def main():
                                   "shear_source": source})
                 name = f"{key}_{source}_nu{int(nu * 100)}"
                 sc["name"] = name
-                jobs.append(("specimen", f"{key}_{source}", f"{label}, {source} source", nu, sc,
-                             name))
-        for seed in SEEDS:
-            for source in ("stress", "strain"):
-                sc = copy.deepcopy(base)
-                sc["material"]["nu"] = nu
-                sc["packing"].update({"seed": seed, "bonds": "power_faces"})
-                sc["dem"].update({"area_model": "exact", "solver": "static",
-                                  "shear_source": source})
-                name = f"seed{seed}_{source}_nu{int(nu * 100)}"
-                sc["name"] = name
-                jobs.append(("seed", f"seed{seed}_{source}", f"seed {seed}, {source} source", nu,
-                             sc, name))
+                jobs.append((table, f"{key}_{source}", f"{label}, {source} source", nu, sc, name))
     # The 1 cm specimen (92,088 spheres) takes minutes to generate: make it once, then share it.
     fine = [j for j in jobs if j[1].startswith("lognormal_d1")]
     if fine:
