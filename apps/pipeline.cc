@@ -7,6 +7,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <complex>
 #include <cstdio>
 #include <filesystem>
 #include <numeric>
@@ -22,6 +23,7 @@
 #include "dem/io.h"
 #include "dem/measure.h"
 #include "dem/random_packing.h"
+#include "dem/stability.h"
 #include "dem/static_solver.h"
 #include "dem/ucs_model.h"
 #ifdef DEMFEM_HAVE_FEM
@@ -87,14 +89,25 @@ dem::AreaOptions area_options(const Scene& s) {
   o.initial_radius =
       s.dem.alpha_initial_radius == "min" ? dem::InitialRadius::min : dem::InitialRadius::mean;
   o.outside_table = s.dem.alpha_outside_table == "extrapolate" ? dem::AlphaOutsideTable::extrapolate
-                                                               : dem::AlphaOutsideTable::clamp;
-  o.boundary =
-      s.dem.alpha_boundary == "literal" ? dem::AlphaBoundary::literal : dem::AlphaBoundary::mirror;
-  o.combine = s.dem.alpha_combine == "min"        ? dem::AreaCombine::min
-              : s.dem.alpha_combine == "harmonic" ? dem::AreaCombine::harmonic
-                                                  : dem::AreaCombine::mean;
+                    : s.dem.alpha_outside_table == "constant"
+                        ? dem::AlphaOutsideTable::constant_1_15
+                        : dem::AlphaOutsideTable::clamp;
+  o.boundary = s.dem.alpha_boundary == "literal"        ? dem::AlphaBoundary::literal
+               : s.dem.alpha_boundary == "skin_formula" ? dem::AlphaBoundary::skin_formula
+                                                        : dem::AlphaBoundary::mirror;
+  o.combine = s.dem.alpha_combine == "min"         ? dem::AreaCombine::min
+              : s.dem.alpha_combine == "harmonic"  ? dem::AreaCombine::harmonic
+              : s.dem.alpha_combine == "inner_end" ? dem::AreaCombine::inner_end
+                                                   : dem::AreaCombine::mean;
   o.face_tolerance = s.dem.face_tolerance;
+  o.min_faces = int(s.dem.alpha_min_faces);
   return o;
+}
+
+dem::SkinRule skin_rule(const std::string& name) {
+  return name == "centre"       ? dem::SkinRule::centre
+         : name == "neighbours" ? dem::SkinRule::neighbours
+                                : dem::SkinRule::ball;
 }
 
 class TerminalProgress {
@@ -335,75 +348,97 @@ dem::DemState load_checkpoint(const RunContext& ctx, const dem::UcsModel& model,
 
 }  // namespace
 
-json run_dem_stage(const RunContext& ctx, const dem::Packing& packing, dem::BondList bonds) {
+namespace {
+
+// The per-bond areas (α or another model, or the exact faces read from the areas file) and,
+// for platen contact through the cells, each sphere's wall areas. Records what it found in `j`.
+std::vector<double> dem_areas(const RunContext& ctx, const dem::Packing& packing,
+                              const dem::BondList& bonds, const std::vector<char>& skin,
+                              dem::WallAreas& wall_areas, json& j) {
   const Scene& s = ctx.scene;
-  const auto start = std::chrono::steady_clock::now();
-
-  json j;
-  std::vector<double> areas;
-  dem::WallAreas wall_areas;
-  const bool cells = s.dem.platen_contact == "cells";
   const dem::AreaOptions ao = area_options(s);
-  if (ao.model == dem::AreaModel::exact) {
+  if (ao.model != dem::AreaModel::exact) return dem::bond_areas(packing, bonds, ao, skin);
 #ifdef DEMFEM_HAVE_CGAL
-    const std::string file = s.dem.area_file.empty() ? ctx.out_dir + "/areas.h5" : s.dem.area_file;
-    const compare::PowerDiagram d = compare::read_power_diagram(file);
-    if (d.cell_volume.size() != packing.size())
-      throw FileError(file + ": has " + std::to_string(d.cell_volume.size()) +
-                      " spheres, the packing " + std::to_string(packing.size()));
-    std::unordered_map<std::uint64_t, double> face;
-    face.reserve(d.faces.size() * 2);
-    for (const auto& f : d.faces) face[std::uint64_t(f.i) << 32 | std::uint64_t(f.j)] = f.area;
-    areas.assign(bonds.size(), 0.0);
-    long without_face = 0;
-    for (std::size_t b = 0; b < bonds.size(); ++b) {
-      auto it = face.find(std::uint64_t(bonds.i[b]) << 32 | std::uint64_t(bonds.j[b]));
-      if (it == face.end()) {
-        ++without_face;
-      } else {
-        areas[b] = it->second;
-      }
+  const bool cells = s.dem.platen_contact == "cells";
+  const std::string file = s.dem.area_file.empty() ? ctx.out_dir + "/areas.h5" : s.dem.area_file;
+  const compare::PowerDiagram d = compare::read_power_diagram(file);
+  if (d.cell_volume.size() != packing.size())
+    throw FileError(file + ": has " + std::to_string(d.cell_volume.size()) +
+                    " spheres, the packing " + std::to_string(packing.size()));
+  std::unordered_map<std::uint64_t, double> face;
+  face.reserve(d.faces.size() * 2);
+  for (const auto& f : d.faces) face[std::uint64_t(f.i) << 32 | std::uint64_t(f.j)] = f.area;
+  std::vector<double> areas(bonds.size(), 0.0);
+  long without_face = 0;
+  for (std::size_t b = 0; b < bonds.size(); ++b) {
+    auto it = face.find(std::uint64_t(bonds.i[b]) << 32 | std::uint64_t(bonds.j[b]));
+    if (it == face.end()) {
+      ++without_face;
+    } else {
+      areas[b] = it->second;
     }
-    if (cells && d.wall_area_by_plane.size() != packing.size())
-      throw FileError(file +
-                      ": has no /spheres/wall_area_by_plane (written before it), which "
-                      "dem.platen_contact = \"cells\" needs: rerun demfem areas");
-    if (cells) wall_areas = d.wall_area_by_plane;
-    j["bonds_without_face"] = without_face;
-    j["faces_without_bond"] = long(d.faces.size()) - (long(bonds.size()) - without_face);
-#else
-    throw InputError("dem.area_model", "\"exact\" needs a build with CGAL (compare/)");
-#endif
-  } else {
-    areas = dem::bond_areas(packing, bonds, ao);
   }
+  if (cells && d.wall_area_by_plane.size() != packing.size())
+    throw FileError(file +
+                    ": has no /spheres/wall_area_by_plane (written before it), which "
+                    "dem.platen_contact = \"cells\" needs: rerun demfem areas");
+  if (cells) wall_areas = d.wall_area_by_plane;
+  j["bonds_without_face"] = without_face;
+  j["faces_without_bond"] = long(d.faces.size()) - (long(bonds.size()) - without_face);
+  return areas;
+#else
+  (void)ctx, (void)packing, (void)bonds, (void)skin, (void)wall_areas, (void)j;
+  throw InputError("dem.area_model", "\"exact\" needs a build with CGAL (compare/)");
+#endif
+}
 
+dem::ModelOptions model_options(const Scene& scene) {
+  const Scene::Dem& d = scene.dem;
   dem::ModelOptions mo;
-  mo.law.poisson_term = s.dem.poisson_term;
-  mo.law.shear_term = s.dem.shear_term;
-  mo.law.rotations = s.dem.rotations;
-  mo.mass =
-      s.dem.mass == "representative" ? dem::MassModel::representative : dem::MassModel::sphere;
-  mo.mass_scaling = s.dem.mass_scaling;
-  mo.platens = s.load.platens == "bonded" ? dem::Platens::bonded : dem::Platens::frictionless;
-  mo.face_tolerance = s.dem.face_tolerance;
-  mo.stress_relaxation = s.dem.stress_relaxation;
-  mo.stress_estimate = s.dem.stress_estimate == "fabric"
-                           ? dem::ModelOptions::StressEstimate::fabric
-                           : dem::ModelOptions::StressEstimate::volume;
-  mo.skin_extra_terms = s.dem.skin_extra_terms;
-  mo.shear_source = s.dem.shear_source == "strain" ? dem::ModelOptions::ShearSource::strain
-                                                   : dem::ModelOptions::ShearSource::stress;
-  mo.bound_shear_term = s.dem.bound_shear_term;
-  mo.platen_contact = cells ? dem::PlatenContact::cells : dem::PlatenContact::centres;
-  const dem::Material material{s.material.E, s.material.nu, s.material.density};
-  const std::size_t bond_count = bonds.size();
-  const dem::UcsModel model =
-      dem::make_ucs_model(packing, std::move(bonds), std::move(areas), material, mo, wall_areas);
+  mo.law.poisson_term = d.poisson_term;
+  mo.law.shear_term = d.shear_term;
+  mo.law.rotations = d.rotations;
+  mo.mass = d.mass == "representative" ? dem::MassModel::representative : dem::MassModel::sphere;
+  mo.mass_scaling = d.mass_scaling;
+  mo.platens = scene.load.platens == "bonded" ? dem::Platens::bonded : dem::Platens::frictionless;
+  mo.face_tolerance = d.face_tolerance;
+  mo.stress_relaxation = d.stress_relaxation;
+  mo.stress_estimate = d.stress_estimate == "fabric" ? dem::ModelOptions::StressEstimate::fabric
+                                                     : dem::ModelOptions::StressEstimate::volume;
+  mo.skin_extra_terms = d.skin_extra_terms;
+  mo.shear_source = d.shear_source == "strain" ? dem::ModelOptions::ShearSource::strain
+                                               : dem::ModelOptions::ShearSource::stress;
+  mo.shear_clip = d.shear_clip == "norm"        ? dem::ShearClip::norm
+                  : d.shear_clip == "component" ? dem::ShearClip::component
+                                                : dem::ShearClip::none;
+  mo.symmetrisation = d.symmetrisation == "max_magnitude" ? dem::Symmetrisation::max_magnitude
+                                                          : dem::Symmetrisation::mean;
+  mo.skin_stress =
+      d.skin_stress == "inner_neighbour" ? dem::SkinStress::inner_neighbour : dem::SkinStress::own;
+  mo.skin_rule = skin_rule(d.skin_rule);
+  mo.volume_floor = d.volume_floor == "sphere" ? dem::VolumeFloor::sphere : dem::VolumeFloor::none;
+  mo.rotational_spring_factor = d.rotational_spring_factor;
+  mo.bond_damping_ratio = d.bond_damping_ratio;
+  mo.platen_contact =
+      d.platen_contact == "cells" ? dem::PlatenContact::cells : dem::PlatenContact::centres;
+  return mo;
+}
 
+// The specimen the DEM solves: areas, stiffnesses, masses, platens and the law's components.
+dem::UcsModel dem_model(const RunContext& ctx, const dem::Packing& packing, dem::BondList bonds,
+                        json& j) {
+  const Scene& s = ctx.scene;
+  const dem::ModelOptions mo = model_options(s);
+  const std::vector<char> skin =
+      dem::skin_spheres(packing, bonds, mo.skin_rule, s.dem.face_tolerance);
+  dem::WallAreas wall_areas;
+  std::vector<double> areas = dem_areas(ctx, packing, bonds, skin, wall_areas, j);
+  const dem::Material material{s.material.E, s.material.nu, s.material.density};
+  dem::UcsModel model =
+      dem::make_ucs_model(packing, std::move(bonds), std::move(areas), material, mo, wall_areas);
   j["spheres"] = packing.size();
-  j["bonds"] = bond_count;
-  j["coordination"] = 2.0 * bond_count / packing.size();
+  j["bonds"] = model.bonds.size();
+  j["coordination"] = 2.0 * double(model.bonds.size()) / double(packing.size());
   j["law"] = s.dem.law;
   j["poisson_term"] = s.dem.poisson_term;
   j["shear_term"] = s.dem.shear_term;
@@ -414,142 +449,241 @@ json run_dem_stage(const RunContext& ctx, const dem::Packing& packing, dem::Bond
   j["stress_estimate"] = s.dem.stress_estimate;
   j["skin_extra_terms"] = s.dem.skin_extra_terms;
   j["shear_source"] = s.dem.shear_source;
-  j["bound_shear_term"] = s.dem.bound_shear_term;
+  j["shear_clip"] = s.dem.shear_clip;
   j["platen_contact"] = s.dem.platen_contact;
   j["wall_bonds"] = model.wall_bonds.size();
+  j["reading"] = s.dem.reading;
+  j["choices"] = law_choices(s.dem);
+  j["components"] = {{"normal", model.kernel.normal},
+                     {"tangential", model.kernel.tangential},
+                     {"extra_terms_at_skin", model.kernel.skin_terms},
+                     {"symmetrisation", model.kernel.symmetrisation},
+                     {"rotation", model.kernel.rotation},
+                     {"dashpot", model.kernel.dashpot}};
+  long skin_count = 0;
+  for (char k : model.skin) skin_count += k != 0;
+  j["skin_spheres"] = skin_count;
+  j["stress_donors"] = model.donor_spheres.size();
+  return model;
+}
 
-  dem::DemState state;
-  std::string not_measured;  // why nothing is measured, empty if the state is an answer
-  if (s.dem.solver == "static") {
-    dem::StaticOptions so;
-    so.strain = s.load.strain;
-    so.tolerance = s.dem.static_tolerance;
-    so.max_iterations = int(s.dem.static_max_iterations);
-    so.spring_solver = s.dem.static_spring_solver == "direct" ? dem::SpringSolverKind::direct
-                       : s.dem.static_spring_solver == "multigrid"
-                           ? dem::SpringSolverKind::multigrid
-                           : dem::SpringSolverKind::automatic;
-    so.gain = s.dem.static_gain == "always"  ? dem::GainEstimate::always
-              : s.dem.static_gain == "never" ? dem::GainEstimate::never
-                                             : dem::GainEstimate::automatic;
-    dem::StaticResult r;
-    try {
-      r = dem::run_ucs_static(model, so);
-    } catch (const std::exception& e) {  // a singular network, a failed multigrid solve
-      throw SolverError(std::string("dem.solver = \"static\": ") + e.what());
-    }
-    j["converged"] = r.converged;
-    j["stable"] = r.converged;
-    j["static_iterations"] = r.iterations;
-    j["static_residual"] = finite_or_null(r.residual);
-    j["static_equations"] = r.equations;
-    j["static_matrix_nonzeros"] = r.matrix_nonzeros;
-    j["static_factor_nonzeros"] = r.factor_nonzeros;
-    j["static_factor_flops"] = r.factor_flops;
-    j["static_spring_solver"] = r.spring_solver;
-    j["static_multigrid_levels"] = r.multigrid_levels;
-    j["static_multigrid_complexity"] = r.multigrid_complexity;
-    j["static_spring_solves"] = r.spring_solves;
-    j["static_cg_iterations"] = r.cg_iterations;
-    j["static_gmres_seconds"] = r.solve_seconds;
-    j["static_gain_seconds"] = r.gain_seconds;
-    j["feedback_gain"] = r.feedback_gain >= 0 ? finite_or_null(r.feedback_gain) : json(nullptr);
-    j["feedback_gain_converged"] = r.feedback_gain_converged;
-    j["unbalanced_ratio"] = finite_or_null(r.unbalanced_ratio);
-    j["factor_seconds"] = r.factor_seconds;
-    j["solve_seconds"] = r.wall_seconds;
-    if (!r.converged) {
-      j["instability"] = r.failure;
-      not_measured = "the static solver did not converge: " + r.failure;
-    }
-    state = std::move(r.state);
-  } else {
-    dem::ExplicitOptions eo;
-    eo.strain = s.load.strain;
-    eo.time_step_factor = s.dem.time_step_factor;
-    eo.damping_ratio = s.dem.damping_ratio;
-    eo.ramp_periods = s.dem.ramp_periods;
-    eo.tolerance = s.dem.tolerance;
-    eo.max_steps = s.dem.max_steps;
-    TerminalProgress bar(ctx.progress && ctx.mpi_rank == 0, "dem");
-    const auto solve_start = std::chrono::steady_clock::now();
-    auto progress = [&](long step, double ratio, long left) {
-      const double elapsed =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - solve_start).count();
-      bar(step, ratio, left, elapsed / std::max(1L, step));
-    };
-    dem::CheckpointHooks hooks;
-    dem::DemState resumed;
-    if (ctx.mpi_rank == 0) {
-      hooks.interval = ctx.checkpoint_every;
-      hooks.stop = ctx.stop;
-      hooks.save = [&](const dem::DemState& st, long step) { save_checkpoint(ctx, st, step); };
-      if (ctx.resume) {
-        resumed = load_checkpoint(ctx, model, hooks.resume_step);
-        hooks.resume_state = &resumed;
-      }
-    }
-    dem::ExplicitResult r = dem::run_ucs_explicit(model, eo, progress, hooks);
-    if (r.interrupted)
-      throw InterruptedError("interrupted at step " + std::to_string(r.steps) +
-                             "; checkpoint written to " + ctx.checkpoint_path +
-                             " (continue with --resume)");
-    if (ctx.resume) j["resumed_from_step"] = hooks.resume_step;
-    j["steps"] = r.steps;
-    j["stable"] = r.stable;
-    j["converged"] = r.converged;
-    j["unbalanced_ratio"] = finite_or_null(r.unbalanced_ratio);
-    j["time_step"] = r.time_step;
-    j["critical_time_step"] = r.critical_time_step;
-    j["fundamental_omega"] = r.fundamental_omega;
-    j["damping"] = r.damping;
-    j["time_step_factor"] = s.dem.time_step_factor;
-    j["damping_ratio"] = s.dem.damping_ratio;
-    j["solve_seconds"] = r.wall_seconds;
-    j["bond_steps_per_second"] = r.bond_steps_per_second;
-    j["ramp_finished"] = r.ramp_finished;
-    if (!r.stable) {
-      j["unstable_step"] = r.unstable_step;
-      j["instability"] = r.instability;
-      not_measured = r.instability;
-    } else if (!r.ramp_finished) {
-      not_measured = "dem.max_steps reached before the load ramp ended: nothing to measure";
-      j["note"] = not_measured;
-    }
-    state = std::move(r.state);
+// The static fixed point (dem.solver = static). Returns why nothing can be measured, or "".
+std::string solve_static(const RunContext& ctx, const dem::UcsModel& model, dem::DemState& state,
+                         json& j) {
+  const Scene& s = ctx.scene;
+  dem::StaticOptions so;
+  so.strain = s.load.strain;
+  so.tolerance = s.dem.static_tolerance;
+  so.max_iterations = int(s.dem.static_max_iterations);
+  so.spring_solver = s.dem.static_spring_solver == "direct"      ? dem::SpringSolverKind::direct
+                     : s.dem.static_spring_solver == "multigrid" ? dem::SpringSolverKind::multigrid
+                                                                 : dem::SpringSolverKind::automatic;
+  so.gain = s.dem.static_gain == "always"  ? dem::GainEstimate::always
+            : s.dem.static_gain == "never" ? dem::GainEstimate::never
+                                           : dem::GainEstimate::automatic;
+  so.spectrum = int(s.dem.spectrum);
+  dem::StaticResult r;
+  try {
+    r = dem::run_ucs_static(model, so);
+  } catch (const std::exception& e) {  // a singular network, a failed multigrid solve
+    throw SolverError(std::string("dem.solver = \"static\": ") + e.what());
   }
+  j["converged"] = r.converged;
+  j["stable"] = r.converged;
+  j["static_iterations"] = r.iterations;
+  j["static_residual"] = finite_or_null(r.residual);
+  j["static_equations"] = r.equations;
+  j["static_matrix_nonzeros"] = r.matrix_nonzeros;
+  j["static_factor_nonzeros"] = r.factor_nonzeros;
+  j["static_factor_flops"] = r.factor_flops;
+  j["static_spring_solver"] = r.spring_solver;
+  j["static_multigrid_levels"] = r.multigrid_levels;
+  j["static_multigrid_complexity"] = r.multigrid_complexity;
+  j["static_spring_solves"] = r.spring_solves;
+  j["static_cg_iterations"] = r.cg_iterations;
+  j["static_gmres_seconds"] = r.solve_seconds;
+  j["static_gain_seconds"] = r.gain_seconds;
+  j["feedback_gain"] = r.feedback_gain >= 0 ? finite_or_null(r.feedback_gain) : json(nullptr);
+  j["feedback_gain_converged"] = r.feedback_gain_converged;
+  j["unbalanced_ratio"] = finite_or_null(r.unbalanced_ratio);
+  j["factor_seconds"] = r.factor_seconds;
+  j["solve_seconds"] = r.wall_seconds;
+  if (!r.spectrum.empty()) {
+    // The fixed point exists (and is unique) unless 1 is an eigenvalue of the lagged update;
+    // the lagged iteration reaches it only if the spectral radius is below 1.
+    json list = json::array();
+    double margin = INFINITY;
+    for (std::size_t k = 0; k < r.spectrum.size(); ++k) {
+      const std::complex<double> l = r.spectrum[k];
+      list.push_back({{"re", l.real()},
+                      {"im", l.imag()},
+                      {"abs", std::abs(l)},
+                      {"residual", finite_or_null(r.spectrum_residual[k])}});
+      margin = std::min(margin, std::abs(1.0 - l));
+    }
+    j["spectrum"] = list;
+    j["spectral_radius"] = std::abs(r.spectrum.front());
+    j["fixed_point_margin"] = finite_or_null(margin);
+    j["spectrum_converged"] = r.spectrum_converged;
+    j["spectrum_seconds"] = r.spectrum_seconds;
+  }
+  state = std::move(r.state);
+  if (r.converged) return "";
+  j["instability"] = r.failure;
+  return "the static solver did not converge: " + r.failure;
+}
 
+// dem.spectrum with the explicit solver: the multipliers of the linearised one-step operator
+// about the last state within twice the imposed displacement (dem/stability.h), and the growth
+// they predict beside the growth the run showed.
+void add_step_spectrum(const RunContext& ctx, const dem::UcsModel& model,
+                       const dem::ExplicitOptions& eo, const dem::ExplicitResult& r, json& j) {
+  const dem::DemState& reference = r.reference_step >= 0 ? r.reference_state : r.state;
+  dem::StepSpectrumOptions so;
+  so.wanted = int(ctx.scene.dem.spectrum);
+  so.krylov = std::max(24, 3 * so.wanted);
+  so.steps_per_application = int(ctx.scene.dem.spectrum_steps);
+  const auto start = std::chrono::steady_clock::now();
+  const dem::StepSpectrum sp = dem::explicit_step_spectrum(model, eo, reference, so);
+  json list = json::array();
+  for (std::size_t k = 0; k < sp.multipliers.size(); ++k) {
+    const std::complex<double> m = sp.multipliers[k];
+    list.push_back({{"re", m.real()},
+                    {"im", m.imag()},
+                    {"abs", std::abs(m)},
+                    {"growth_per_step", std::log(std::abs(m))},
+                    {"residual", finite_or_null(sp.residuals[k])}});
+  }
+  j["step_spectrum"] = list;
+  j["step_spectrum_converged"] = sp.converged;
+  j["step_spectrum_reference_step"] = r.reference_step;
+  j["predicted_growth_per_step"] = finite_or_null(sp.growth_per_step());
+  j["step_spectrum_seconds"] =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+// Damped explicit dynamics with checkpoints (dem.solver = explicit). Returns why nothing can be
+// measured, or "".
+std::string solve_explicit(const RunContext& ctx, const dem::UcsModel& model, dem::DemState& state,
+                           json& j) {
+  const Scene& s = ctx.scene;
+  dem::ExplicitOptions eo;
+  eo.strain = s.load.strain;
+  eo.time_step_factor = s.dem.time_step_factor;
+  eo.time_step_rule =
+      s.dem.time_step == "kratos" ? dem::TimeStepRule::kratos : dem::TimeStepRule::gershgorin;
+  eo.damping_ratio = s.dem.damping_ratio;
+  eo.global_damping = s.dem.global_damping;
+  eo.ramp_periods = s.dem.ramp_periods;
+  eo.tolerance = s.dem.tolerance;
+  eo.max_steps = s.dem.max_steps;
+  eo.keep_reference_state = s.dem.spectrum > 0;
+  TerminalProgress bar(ctx.progress && ctx.mpi_rank == 0, "dem");
+  const auto solve_start = std::chrono::steady_clock::now();
+  auto progress = [&](long step, double ratio, long left) {
+    const double elapsed =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - solve_start).count();
+    bar(step, ratio, left, elapsed / double(std::max(1L, step)));
+  };
+  dem::CheckpointHooks hooks;
+  dem::DemState resumed;
+  if (ctx.mpi_rank == 0) {
+    hooks.interval = ctx.checkpoint_every;
+    hooks.stop = ctx.stop;
+    hooks.save = [&](const dem::DemState& st, long step) { save_checkpoint(ctx, st, step); };
+    if (ctx.resume) {
+      resumed = load_checkpoint(ctx, model, hooks.resume_step);
+      hooks.resume_state = &resumed;
+    }
+  }
+  dem::ExplicitResult r = dem::run_ucs_explicit(model, eo, progress, hooks);
+  if (r.interrupted)
+    throw InterruptedError("interrupted at step " + std::to_string(r.steps) +
+                           "; checkpoint written to " + ctx.checkpoint_path +
+                           " (continue with --resume)");
+  if (ctx.resume) j["resumed_from_step"] = hooks.resume_step;
+  j["steps"] = r.steps;
+  j["stable"] = r.stable;
+  j["converged"] = r.converged;
+  j["unbalanced_ratio"] = finite_or_null(r.unbalanced_ratio);
+  j["time_step"] = r.time_step;
+  j["critical_time_step"] = r.critical_time_step;
+  j["fundamental_omega"] = r.fundamental_omega;
+  j["damping"] = r.damping;
+  j["time_step_factor"] = s.dem.time_step_factor;
+  j["damping_ratio"] = s.dem.damping_ratio;
+  j["solve_seconds"] = r.wall_seconds;
+  j["bond_steps_per_second"] = r.bond_steps_per_second;
+  j["ramp_finished"] = r.ramp_finished;
+  if (!r.stable) j["measured_growth_per_step"] = dem::measured_growth_per_step(r.history, 0.02);
+  if (s.dem.spectrum > 0) add_step_spectrum(ctx, model, eo, r, j);
+  state = std::move(r.state);
+  if (!r.stable) {
+    j["unstable_step"] = r.unstable_step;
+    j["instability"] = r.instability;
+    return r.instability;
+  }
+  if (!r.ramp_finished) {
+    j["note"] = "dem.max_steps reached before the load ramp ended: nothing to measure";
+    return j["note"];
+  }
+  return "";
+}
+
+// Eqs. 25-26 and the interior diagnostics of a solved state, into `j`; the fields to dem.h5.
+void measure_dem(const RunContext& ctx, const dem::UcsModel& model, const dem::DemState& state,
+                 json& j) {
+  const Scene& s = ctx.scene;
   dem::MeasureOptions mopt;
   mopt.strain = s.load.strain;
   mopt.bond_inclination_min_deg = s.measure.bond_inclination_min_deg;
   mopt.interior_layers = s.measure.interior_layers;
   mopt.face_tolerance = s.dem.face_tolerance;
+  const dem::UcsMeasurements m = dem::measure_ucs(model, state, mopt);
+  const double E = s.material.E, nu = s.material.nu;
+  j["strain"] = m.strain;
+  j["reaction_top"] = m.reaction_top;
+  j["reaction_bottom"] = m.reaction_bottom;
+  j["E_macro"] = finite_or_null(m.E_macro);
+  j["E_error"] = finite_or_null(relative_error(m.E_macro, E));
+  j["nu_diagonal"] = finite_or_null(m.nu_diagonal);
+  j["nu_diagonal_error"] = finite_or_null(relative_error(m.nu_diagonal, nu));
+  j["nu_bonds"] = m.inclined_bonds > 0 ? finite_or_null(m.nu_bonds) : json(nullptr);
+  j["nu_bonds_error"] =
+      m.inclined_bonds > 0 ? finite_or_null(relative_error(m.nu_bonds, nu)) : json(nullptr);
+  j["inclined_bonds"] = m.inclined_bonds;
+  for (const auto& [key, value] :
+       {std::pair{"nu_bonds_median", m.nu_bonds_median}, std::pair{"nu_bonds_p10", m.nu_bonds_p10},
+        std::pair{"nu_bonds_p90", m.nu_bonds_p90}, std::pair{"nu_bonds_fit", m.nu_bonds_fit}}) {
+    j[key] = m.inclined_bonds > 0 ? finite_or_null(value) : json(nullptr);
+    j[std::string(key) + "_error"] =
+        m.inclined_bonds > 0 ? finite_or_null(relative_error(value, nu)) : json(nullptr);
+  }
+  j["nu_faces"] = finite_or_null(m.nu_faces);
+  j["nu_faces_error"] = finite_or_null(relative_error(m.nu_faces, nu));
+  j["interior_spheres"] = m.interior_spheres;
+  j["E_interior"] = finite_or_null(m.E_interior);
+  j["E_interior_error"] = finite_or_null(relative_error(m.E_interior, E));
+  j["nu_interior"] = finite_or_null(m.nu_interior);
+  j["nu_interior_error"] = finite_or_null(relative_error(m.nu_interior, nu));
+  if (s.output.fields && ctx.mpi_rank == 0) dem::write_dem_fields(ctx.out_dir, model, state, m);
+}
 
-  if (!not_measured.empty()) {
+}  // namespace
+
+json run_dem_stage(const RunContext& ctx, const dem::Packing& packing, dem::BondList bonds) {
+  const auto start = std::chrono::steady_clock::now();
+  json j;
+  const dem::UcsModel model = dem_model(ctx, packing, std::move(bonds), j);
+  dem::DemState state;
+  const std::string not_measured = ctx.scene.dem.solver == "static"
+                                       ? solve_static(ctx, model, state, j)
+                                       : solve_explicit(ctx, model, state, j);
+  if (not_measured.empty()) {
+    measure_dem(ctx, model, state, j);
+  } else {
     for (const char* key : {"E_macro", "E_error", "nu_diagonal", "nu_bonds", "nu_faces"})
       j[key] = nullptr;
-  } else {
-    const dem::UcsMeasurements m = dem::measure_ucs(model, state, mopt);
-    const double E = s.material.E, nu = s.material.nu;
-    j["strain"] = m.strain;
-    j["reaction_top"] = m.reaction_top;
-    j["reaction_bottom"] = m.reaction_bottom;
-    j["E_macro"] = finite_or_null(m.E_macro);
-    j["E_error"] = finite_or_null(relative_error(m.E_macro, E));
-    j["nu_diagonal"] = finite_or_null(m.nu_diagonal);
-    j["nu_diagonal_error"] = finite_or_null(relative_error(m.nu_diagonal, nu));
-    j["nu_bonds"] = m.inclined_bonds > 0 ? finite_or_null(m.nu_bonds) : json(nullptr);
-    j["nu_bonds_error"] =
-        m.inclined_bonds > 0 ? finite_or_null(relative_error(m.nu_bonds, nu)) : json(nullptr);
-    j["inclined_bonds"] = m.inclined_bonds;
-    j["nu_faces"] = finite_or_null(m.nu_faces);
-    j["nu_faces_error"] = finite_or_null(relative_error(m.nu_faces, nu));
-    j["interior_spheres"] = m.interior_spheres;
-    j["E_interior"] = finite_or_null(m.E_interior);
-    j["E_interior_error"] = finite_or_null(relative_error(m.E_interior, E));
-    j["nu_interior"] = finite_or_null(m.nu_interior);
-    j["nu_interior_error"] = finite_or_null(relative_error(m.nu_interior, nu));
-    if (s.output.fields && ctx.mpi_rank == 0) dem::write_dem_fields(ctx.out_dir, model, state, m);
   }
   j["wall_seconds"] =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

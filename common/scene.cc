@@ -9,6 +9,89 @@
 
 namespace demfem {
 
+const nlohmann::json& reading_defaults(const std::string& reading) {
+  // demfem: this harness's reading of the paper (docs/dem.md). kratos: the authors' code of the
+  // paper's era, spheric_continuum_particle.cpp c6e70688 with DEM_KDEM_CL.cpp 021d8e77
+  // (docs/kratos-reading.md; the section of each choice is given beside it).
+  static const nlohmann::json demfem = {{"alpha",
+                                         {{"initial_radius", "mean"},
+                                          {"outside_table", "clamp"},
+                                          {"boundary", "mirror"},
+                                          {"combine", "mean"},
+                                          {"min_faces", 0}}},
+                                        {"skin_rule", "ball"},
+                                        {"skin_extra_terms", true},
+                                        {"skin_stress", "own"},
+                                        {"symmetrisation", "mean"},
+                                        {"shear_clip", "none"},
+                                        {"volume_floor", "none"},
+                                        {"mass", "sphere"},
+                                        {"rotations", false},
+                                        {"rotational_spring_factor", 0.0},
+                                        {"damping_ratio", 1.0},
+                                        {"bond_damping_ratio", 0.0},
+                                        {"global_damping", 0.0},
+                                        {"time_step", "gershgorin"},
+                                        {"time_step_factor", 0.3}};
+  static const nlohmann::json kratos = {
+      {"alpha",
+       {{"initial_radius", "mean"},         // §3: π((R1 + R2)/2)²
+        {"outside_table", "constant"},      // §1: 1.15 outside the table
+        {"boundary", "skin_formula"},       // §2: α(11) n / 11 at the skin
+        {"combine", "inner_end"},           // §3
+        {"min_faces", 6}}},                 // §1: no α below 6 bonds (older copies: 4)
+      {"skin_rule", "centre"},              // §14: the mesher marks the boundary nodes
+      {"skin_extra_terms", true},           // §9, §10: skipped at the skin only from ac2e6edb on
+      {"skin_stress", "inner_neighbour"},   // §8
+      {"symmetrisation", "max_magnitude"},  // §7
+      {"shear_clip", "component"},          // §10
+      {"volume_floor", "sphere"},           // §5
+      {"mass", "representative"},           // §5: m = ρ V
+      {"rotations", true},                  // §11
+      {"rotational_spring_factor", 1.0},    // §11: full springs (later a coefficient, default 0)
+      {"damping_ratio", 0.0},               // no mass-proportional damping
+      {"bond_damping_ratio", 0.233},        // §12: γ of e = 0.5 (Hertz), their KDEM test
+      {"global_damping", 0.0},              // §12: D = 0 by default
+      {"time_step", "kratos"},              // §13: 0.34 √(m / (E π R)), halved with rotations
+      {"time_step_factor", 1.0}};           // §13: safety factor 1
+  if (reading == "demfem") return demfem;
+  if (reading == "kratos") return kratos;
+  throw std::out_of_range("unknown reading " + reading);
+}
+
+nlohmann::json law_choices(const Scene::Dem& d) {
+  return {{"reading", d.reading},
+          {"law", d.law},
+          {"poisson_term", d.poisson_term},
+          {"shear_term", d.shear_term},
+          {"area_model", d.area_model},
+          {"alpha",
+           {{"initial_radius", d.alpha_initial_radius},
+            {"outside_table", d.alpha_outside_table},
+            {"boundary", d.alpha_boundary},
+            {"combine", d.alpha_combine},
+            {"min_faces", d.alpha_min_faces}}},
+          {"skin_rule", d.skin_rule},
+          {"skin_extra_terms", d.skin_extra_terms},
+          {"skin_stress", d.skin_stress},
+          {"symmetrisation", d.symmetrisation},
+          {"shear_source", d.shear_source},
+          {"shear_clip", d.shear_clip},
+          {"stress_estimate", d.stress_estimate},
+          {"stress_relaxation", d.stress_relaxation},
+          {"volume_floor", d.volume_floor},
+          {"branch_length", "R + gap/2"},  // the same in both readings
+          {"mass", d.mass},
+          {"rotations", d.rotations},
+          {"rotational_spring_factor", d.rotational_spring_factor},
+          {"damping_ratio", d.damping_ratio},
+          {"bond_damping_ratio", d.bond_damping_ratio},
+          {"global_damping", d.global_damping},
+          {"time_step", d.time_step},
+          {"time_step_factor", d.time_step_factor},
+          {"platen_contact", d.platen_contact}};
+}
+
 Scene read_scene(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw FileError(path + ": cannot open scene file");
@@ -126,28 +209,62 @@ Scene parse_scene(const nlohmann::json& json, const std::string& source_path) {
     JsonReader r = root.child("dem");
     auto& d = s.dem;
     d.enabled = r.boolean("enabled", true);
+    d.reading = r.choice("reading", {"demfem", "kratos"}, "demfem");
+    const nlohmann::json& def = reading_defaults(d.reading);  // each choice's default
     d.law = r.choice("law", {"standard", "improved"}, "improved");
     d.poisson_term = r.boolean("poisson_term", d.law == "improved");
     d.shear_term = r.boolean("shear_term", d.law == "improved");
     d.area_model = r.choice("area_model", {"alpha", "min_radius", "mean_radius", "exact"}, "alpha");
     {
       JsonReader a = r.child("alpha");
-      d.alpha_initial_radius = a.choice("initial_radius", {"mean", "min"}, "mean");
-      d.alpha_outside_table = a.choice("outside_table", {"clamp", "extrapolate"}, "clamp");
-      d.alpha_boundary = a.choice("boundary", {"mirror", "literal"}, "mirror");
-      d.alpha_combine = a.choice("combine", {"mean", "min", "harmonic"}, "mean");
+      const nlohmann::json& ad = def["alpha"];
+      d.alpha_initial_radius = a.choice("initial_radius", {"mean", "min"}, ad["initial_radius"]);
+      d.alpha_outside_table =
+          a.choice("outside_table", {"clamp", "extrapolate", "constant"}, ad["outside_table"]);
+      d.alpha_boundary =
+          a.choice("boundary", {"mirror", "literal", "skin_formula"}, ad["boundary"]);
+      d.alpha_combine =
+          a.choice("combine", {"mean", "min", "harmonic", "inner_end"}, ad["combine"]);
+      d.alpha_min_faces = a.integer("min_faces", ad["min_faces"].get<long>());
+      JsonReader::require(d.alpha_min_faces >= 0 && d.alpha_min_faces <= 1000,
+                          a.key_path("min_faces"),
+                          "must be in [0, 1000], got " + std::to_string(d.alpha_min_faces));
       a.finish();
     }
+    d.skin_rule = r.choice("skin_rule", {"ball", "centre", "neighbours"}, def["skin_rule"]);
+    d.skin_stress = r.choice("skin_stress", {"own", "inner_neighbour"}, def["skin_stress"]);
+    d.symmetrisation = r.choice("symmetrisation", {"mean", "max_magnitude"}, def["symmetrisation"]);
+    d.volume_floor = r.choice("volume_floor", {"none", "sphere"}, def["volume_floor"]);
+    d.rotational_spring_factor =
+        r.number("rotational_spring_factor", def["rotational_spring_factor"]);
+    JsonReader::require(d.rotational_spring_factor >= 0 && d.rotational_spring_factor <= 1e6,
+                        r.key_path("rotational_spring_factor"),
+                        "must be in [0, 1e6], got " + format_value(d.rotational_spring_factor));
+    d.bond_damping_ratio = r.number("bond_damping_ratio", def["bond_damping_ratio"]);
+    JsonReader::require(d.bond_damping_ratio >= 0 && d.bond_damping_ratio <= 100,
+                        r.key_path("bond_damping_ratio"),
+                        "must be in [0, 100], got " + format_value(d.bond_damping_ratio));
+    d.global_damping = r.number("global_damping", def["global_damping"]);
+    JsonReader::require(d.global_damping >= 0 && d.global_damping < 1, r.key_path("global_damping"),
+                        "must be in [0, 1), got " + format_value(d.global_damping));
+    d.time_step = r.choice("time_step", {"gershgorin", "kratos"}, def["time_step"]);
     d.face_tolerance = r.number("face_tolerance", 0.05);
     JsonReader::require(d.face_tolerance >= 0 && d.face_tolerance < 1, r.key_path("face_tolerance"),
                         "must be in [0, 1), got " + format_value(d.face_tolerance));
     d.area_file = r.text("area_file", "");
     if (!d.area_file.empty() && std::filesystem::path(d.area_file).is_relative())
       d.area_file = (std::filesystem::path(source_path).parent_path() / d.area_file).string();
-    d.rotations = r.boolean("rotations", false);
+    d.rotations = r.boolean("rotations", def["rotations"]);
+    JsonReader::require(d.rotations || d.rotational_spring_factor == 0,
+                        r.key_path("rotational_spring_factor"),
+                        "rotational springs need dem.rotations = true (got " +
+                            format_value(d.rotational_spring_factor) + " without rotations)");
     d.solver = r.choice("solver", {"explicit", "static"}, "explicit");
     JsonReader::require(!(d.solver == "static" && d.rotations), r.key_path("solver"),
                         "\"static\" has no rotational DOFs: set dem.rotations to false");
+    JsonReader::require(!(d.solver == "static" && d.symmetrisation != "mean"), r.key_path("solver"),
+                        "\"static\" solves a linear law: symmetrisation must be \"mean\" (got \"" +
+                            d.symmetrisation + "\")");
     d.static_tolerance = r.number("static_tolerance", 1e-10);
     JsonReader::require(d.static_tolerance > 0 && d.static_tolerance < 1,
                         r.key_path("static_tolerance"),
@@ -158,12 +275,19 @@ Scene parse_scene(const nlohmann::json& json, const std::string& source_path) {
     d.static_spring_solver =
         r.choice("static_spring_solver", {"auto", "direct", "multigrid"}, "auto");
     d.static_gain = r.choice("static_gain", {"auto", "always", "never"}, "auto");
-    d.mass = r.choice("mass", {"sphere", "representative"}, "sphere");
+    d.spectrum = r.integer("spectrum", 0);
+    JsonReader::require(d.spectrum >= 0 && d.spectrum <= 50, r.key_path("spectrum"),
+                        "must be in [0, 50], got " + std::to_string(d.spectrum));
+    d.spectrum_steps = r.integer("spectrum_steps", 200);
+    JsonReader::require(d.spectrum_steps >= 1 && d.spectrum_steps <= 100000,
+                        r.key_path("spectrum_steps"),
+                        "must be in [1, 100000], got " + std::to_string(d.spectrum_steps));
+    d.mass = r.choice("mass", {"sphere", "representative"}, def["mass"]);
     d.mass_scaling = r.number("mass_scaling", 1.0);
     positive(r, "mass_scaling", d.mass_scaling);
-    d.time_step_factor = r.number("time_step_factor", 0.3);
+    d.time_step_factor = r.number("time_step_factor", def["time_step_factor"]);
     positive(r, "time_step_factor", d.time_step_factor);
-    d.damping_ratio = r.number("damping_ratio", 1.0);
+    d.damping_ratio = r.number("damping_ratio", def["damping_ratio"]);
     JsonReader::require(d.damping_ratio >= 0, r.key_path("damping_ratio"),
                         "must be >= 0, got " + format_value(d.damping_ratio));
     d.ramp_periods = r.number("ramp_periods", 1.0);
@@ -176,10 +300,16 @@ Scene parse_scene(const nlohmann::json& json, const std::string& source_path) {
     d.stability_study = r.boolean("stability_study", false);
     d.stress_estimate = r.choice("stress_estimate", {"volume", "fabric"}, "volume");
     d.shear_source = r.choice("shear_source", {"stress", "strain"}, "stress");
-    d.skin_extra_terms = r.boolean("skin_extra_terms", true);
-    d.bound_shear_term = r.boolean("bound_shear_term", false);
-    JsonReader::require(!(d.solver == "static" && d.bound_shear_term), r.key_path("solver"),
-                        "\"static\" solves a linear law: bound_shear_term must be false");
+    d.skin_extra_terms = r.boolean("skin_extra_terms", def["skin_extra_terms"]);
+    d.shear_clip = r.choice("shear_clip", {"none", "norm", "component"}, def["shear_clip"]);
+    JsonReader::require(!(d.shear_clip != "none" && d.shear_source == "strain"),
+                        r.key_path("shear_clip"),
+                        "clips the stress source's correction: with shear_source \"strain\" it "
+                        "must be \"none\" (got \"" +
+                            d.shear_clip + "\")");
+    JsonReader::require(!(d.solver == "static" && d.shear_clip != "none"), r.key_path("solver"),
+                        "\"static\" solves a linear law: shear_clip must be \"none\" (got \"" +
+                            d.shear_clip + "\")");
     d.platen_contact = r.choice("platen_contact", {"auto", "centres", "cells"}, "auto");
     JsonReader::require(!(d.platen_contact == "cells" && d.area_model != "exact"),
                         r.key_path("platen_contact"),

@@ -41,11 +41,15 @@ struct Scene {
 
   struct Dem {
     bool enabled = true;
+    // demfem | kratos: the reading every choice of the law below defaults to (docs/dem.md,
+    // "Readings"; reading_defaults)
+    std::string reading = "demfem";
     std::string law = "improved";  // standard | improved
     bool poisson_term = true, shear_term = true;
     std::string area_model = "alpha";  // alpha | min_radius | mean_radius | exact
     std::string alpha_initial_radius = "mean", alpha_outside_table = "clamp",
                 alpha_boundary = "mirror", alpha_combine = "mean";
+    long alpha_min_faces = 0;  // α only for spheres with at least this many bonds
     double face_tolerance = 0.05;
     std::string area_file;  // exact areas file (default: computed by the areas stage)
     bool rotations = false;
@@ -54,7 +58,9 @@ struct Scene {
     long static_max_iterations = 2000;
     std::string static_spring_solver = "auto";  // auto | direct | multigrid
     std::string static_gain = "auto";           // auto | always | never
-    std::string mass = "sphere";                // sphere | representative
+    long spectrum = 0;            // leading eigenvalues of the lagged update / explicit step
+    long spectrum_steps = 200;    // explicit: steps per application of the step operator
+    std::string mass = "sphere";  // sphere | representative
     double mass_scaling = 1.0;
     double time_step_factor = 0.3, damping_ratio = 1.0, ramp_periods = 1.0;
     double tolerance = 1e-6;
@@ -64,7 +70,15 @@ struct Scene {
     std::string stress_estimate = "volume";  // volume | fabric
     std::string shear_source = "stress";     // stress (the paper) | strain
     bool skin_extra_terms = true;            // extra terms on bonds of skin spheres
-    bool bound_shear_term = false;           // bound Eq. 18's correction by |A tau|
+    std::string shear_clip = "none";         // none | norm | component (Eq. 18's correction)
+    std::string symmetrisation = "mean";     // mean | max_magnitude (Eq. 10's Σ l ⊗ F)
+    std::string skin_stress = "own";         // own | inner_neighbour
+    std::string skin_rule = "ball";          // ball | centre | neighbours
+    std::string volume_floor = "none";       // none | sphere (Eq. 11's V)
+    double rotational_spring_factor = 0;     // bending/torsion springs (with rotations)
+    double bond_damping_ratio = 0;           // γ of a dashpot 2γ√(m k) on every bond
+    double global_damping = 0;               // D of the authors' non-viscous damping
+    std::string time_step = "gershgorin";    // gershgorin | kratos
     std::string platen_contact = "auto";     // auto | centres | cells (cells: exact areas)
   } dem;
 
@@ -86,6 +100,13 @@ struct Scene {
     bool fields = true;  // HDF5 + XDMF fields
   } output;
 };
+
+// The value each choice of the law takes under a reading (docs/dem.md, "Readings"), as the
+// scene's `dem` object would write it; "demfem" or "kratos", throws std::out_of_range otherwise.
+const nlohmann::json& reading_defaults(const std::string& reading);
+
+// Every resolved choice of the law, as scene keys (summary.json's dem.choices).
+nlohmann::json law_choices(const Scene::Dem& dem);
 
 // Parses and validates; throws InputError (key path + value) or FileError (unreadable file).
 Scene read_scene(const std::string& path);

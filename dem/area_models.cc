@@ -43,6 +43,8 @@ std::array<bool, 3> mirror_axes(int face_mask) {
 double alpha_for_face_count(double n, AlphaOutsideTable outside) {
   const auto& first = alpha_table.front();
   const auto& last = alpha_table.back();
+  if (outside == AlphaOutsideTable::constant_1_15 && (n < first.faces || n > last.faces))
+    return 1.15;
   if (n <= first.faces) {
     return outside == AlphaOutsideTable::clamp ? first.alpha
                                                : interpolate(alpha_table[0], alpha_table[1], n);
@@ -74,9 +76,19 @@ double initial_bond_area(double r1, double r2, InitialRadius which) {
   return pi * r * r;
 }
 
+double skin_alpha(int bond_count) {
+  return alpha_for_face_count(11, AlphaOutsideTable::clamp) * bond_count / 11.0;
+}
+
+double combine_bond_ends(double a_i, double a_j, bool skin_i, bool skin_j, AreaCombine how) {
+  if (how == AreaCombine::inner_end && skin_i != skin_j) return skin_i ? a_j : a_i;
+  return combine_end_areas(a_i, a_j, how);
+}
+
 double combine_end_areas(double a1, double a2, AreaCombine how) {
   switch (how) {
     case AreaCombine::mean:
+    case AreaCombine::inner_end:  // the same kind at both ends
       return 0.5 * (a1 + a2);
     case AreaCombine::min:
       return std::min(a1, a2);
@@ -87,7 +99,9 @@ double combine_end_areas(double a1, double a2, AreaCombine how) {
 }
 
 std::vector<double> alpha_end_areas(const Packing& packing, const BondList& bonds,
-                                    const AreaOptions& options) {
+                                    const AreaOptions& options, const std::vector<char>& skin) {
+  if (options.boundary == AlphaBoundary::skin_formula && skin.size() != packing.size())
+    throw std::invalid_argument("the skin formula needs each sphere's skin flag");
   const std::size_t n = packing.size();
   // Bonds of each sphere (CSR), with the direction from the sphere to its neighbour.
   std::vector<std::size_t> start(n + 1, 0);
@@ -112,6 +126,16 @@ std::vector<double> alpha_end_areas(const Packing& packing, const BondList& bond
   std::vector<double> overlaps;  // one per face of the completed cell, for Eq. 24
   for (std::size_t s = 0; s < n; ++s) {
     const double R = packing.radius[s];
+    const int bond_count = int(start[s + 1] - start[s]);
+    if (bond_count < options.min_faces) {  // below the gate: the initial areas, uncorrected
+      for (std::size_t e = start[s]; e < start[s + 1]; ++e) {
+        const std::size_t b = entry[e] / 2;
+        const int other = entry[e] % 2 == 0 ? bonds.j[b] : bonds.i[b];
+        end_area[entry[e]] = initial_bond_area(R, packing.radius[other], options.initial_radius);
+      }
+      continue;
+    }
+    const bool skin_formula = options.boundary == AlphaBoundary::skin_formula && skin[s];
     const int mask =
         options.boundary == AlphaBoundary::mirror
             ? faces_touched(packing.position[s], R, packing.box, options.face_tolerance)
@@ -141,7 +165,9 @@ std::vector<double> alpha_end_areas(const Packing& packing, const BondList& bond
     }
     if (overlaps.empty()) continue;
     const double r_star = effective_radius(R, overlaps);  // over the completed cell
-    const double alpha = alpha_for_face_count(double(overlaps.size()), options.outside_table);
+    const double alpha = skin_formula
+                             ? skin_alpha(bond_count)
+                             : alpha_for_face_count(double(overlaps.size()), options.outside_table);
     for (std::size_t e = start[s]; e < start[s + 1]; ++e) {
       const End& end = ends[e - start[s]];
       end_area[entry[e]] = end.share * corrected_area(alpha, r_star, end.initial_area, total_area);
@@ -151,7 +177,7 @@ std::vector<double> alpha_end_areas(const Packing& packing, const BondList& bond
 }
 
 std::vector<double> bond_areas(const Packing& packing, const BondList& bonds,
-                               const AreaOptions& options) {
+                               const AreaOptions& options, const std::vector<char>& skin) {
   std::vector<double> area(bonds.size());
   switch (options.model) {
     case AreaModel::min_radius:
@@ -163,9 +189,13 @@ std::vector<double> bond_areas(const Packing& packing, const BondList& bonds,
       return area;
     }
     case AreaModel::alpha: {
-      const std::vector<double> ends = alpha_end_areas(packing, bonds, options);
-      for (std::size_t b = 0; b < bonds.size(); ++b)
-        area[b] = combine_end_areas(ends[2 * b], ends[2 * b + 1], options.combine);
+      if (options.combine == AreaCombine::inner_end && skin.size() != packing.size())
+        throw std::invalid_argument("combining by the inner end needs each sphere's skin flag");
+      const std::vector<double> ends = alpha_end_areas(packing, bonds, options, skin);
+      for (std::size_t b = 0; b < bonds.size(); ++b) {
+        const bool si = !skin.empty() && skin[bonds.i[b]], sj = !skin.empty() && skin[bonds.j[b]];
+        area[b] = combine_bond_ends(ends[2 * b], ends[2 * b + 1], si, sj, options.combine);
+      }
       return area;
     }
     case AreaModel::exact:

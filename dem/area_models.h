@@ -11,10 +11,16 @@
 namespace demfem::dem {
 
 enum class AreaModel { alpha, min_radius, mean_radius, exact };
-enum class InitialRadius { mean, min };               // r of the initial area π r²
-enum class AlphaOutsideTable { clamp, extrapolate };  // n < 4 or n > 20 (paper is silent)
-enum class AlphaBoundary { mirror, literal };         // skin spheres (paper is silent)
-enum class AreaCombine { mean, min, harmonic };       // a bond has two corrected ends
+enum class InitialRadius { mean, min };  // r of the initial area π r²
+// n < 4 or n > 20 (the paper is silent): the table's end values, the line through its last two
+// rows, or the authors' 1.15 (docs/kratos-reading.md §1).
+enum class AlphaOutsideTable { clamp, extrapolate, constant_1_15 };
+// Skin spheres (the paper is silent): the cell completed by mirror images, Eq. 23 on the open
+// cell as it is, or the authors' skin factor α(11) · n / 11 (docs/kratos-reading.md §2).
+enum class AlphaBoundary { mirror, literal, skin_formula };
+// A bond has two corrected ends: their mean, min or harmonic mean, or the authors' rule (the
+// inner end's area when one end is skin and the other is not, else the mean).
+enum class AreaCombine { mean, min, harmonic, inner_end };
 
 struct AreaOptions {
   AreaModel model = AreaModel::alpha;
@@ -24,6 +30,9 @@ struct AreaOptions {
   AreaCombine combine = AreaCombine::mean;
   // A centre within face_tolerance * R of a box face lies on that face (skin sphere).
   double face_tolerance = 0.05;
+  // α only for spheres with at least this many bonds; the others keep the initial areas π r²
+  // (the authors' gate: 6, older copies 4; 0 = every sphere).
+  int min_faces = 0;
 };
 
 // Table 1: α = A_polyhedron / A_sphere of the regular polyhedron with n faces tangent to a
@@ -43,14 +52,22 @@ double initial_bond_area(double r1, double r2, InitialRadius which);
 // Combines the two corrected end areas of a bond.
 double combine_end_areas(double a1, double a2, AreaCombine how);
 
+// The authors' skin factor (docs/kratos-reading.md §2): a skin sphere with n bonds gets
+// α(11) · n / 11 in place of α(n), as if its open cell's faces were n of an 11-faced one.
+double skin_alpha(int bond_count);
+
+// The bond area from its two ends' corrected areas; `skin_i`, `skin_j` matter to inner_end only.
+double combine_bond_ends(double a_i, double a_j, bool skin_i, bool skin_j, AreaCombine how);
+
 // Per-bond areas for min_radius, mean_radius and alpha. (exact areas come from a file.)
+// `skin` (per sphere, or empty) is read by boundary = skin_formula and combine = inner_end.
 std::vector<double> bond_areas(const Packing& packing, const BondList& bonds,
-                               const AreaOptions& options);
+                               const AreaOptions& options, const std::vector<char>& skin = {});
 
 // Per-sphere corrected end areas of the α model before combining (for the α-versus-exact study):
 // end_area[2*b] is sphere i's end of bond b, end_area[2*b+1] sphere j's.
 std::vector<double> alpha_end_areas(const Packing& packing, const BondList& bonds,
-                                    const AreaOptions& options);
+                                    const AreaOptions& options, const std::vector<char>& skin = {});
 
 AreaModel parse_area_model(const std::string& name);  // throws std::invalid_argument
 const char* to_string(AreaModel m);

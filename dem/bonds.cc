@@ -92,4 +92,31 @@ std::vector<int> coordination(const BondList& bonds, std::size_t sphere_count) {
   return count;
 }
 
+std::vector<char> skin_spheres(const Packing& packing, const BondList& bonds, SkinRule rule,
+                               double tolerance) {
+  const std::size_t ns = packing.size();
+  std::vector<char> skin(ns, 0);
+  const Vec3 L = packing.box.size;
+  if (rule == SkinRule::neighbours) {
+    std::vector<Vec3> direction_sum(ns);
+    const std::vector<int> count = coordination(bonds, ns);
+    for (std::size_t b = 0; b < bonds.size(); ++b) {
+      const int i = bonds.i[b], j = bonds.j[b];
+      const Vec3 d = packing.position[j] - packing.position[i];
+      const Vec3 u = (1.0 / norm(d)) * d;
+      direction_sum[i] += u;
+      direction_sum[j] -= u;
+    }
+    for (std::size_t s = 0; s < ns; ++s) skin[s] = count[s] < 5 || norm(direction_sum[s]) > 1.0;
+    return skin;
+  }
+  for (std::size_t s = 0; s < ns; ++s) {
+    const Vec3 p = packing.position[s];
+    const double R = packing.radius[s];
+    const double to_face = std::min({p.x, p.y, p.z, L.x - p.x, L.y - p.y, L.z - p.z});
+    skin[s] = rule == SkinRule::centre ? to_face <= tolerance * R : to_face < R * (1.0 + tolerance);
+  }
+  return skin;
+}
+
 }  // namespace demfem::dem

@@ -21,4 +21,13 @@ BondList find_bonds(const Packing& packing, double gap_tolerance);
 // Number of bonds of each sphere.
 std::vector<int> coordination(const BondList& bonds, std::size_t sphere_count);
 
+// Which spheres are "skin", the boundary layer that the authors' code treats apart (it takes the
+// flag from its mesher; docs/dem.md, "Readings"): `ball`, the ball reaches a box face (its centre
+// within (1 + tolerance) R of one); `centre`, the centre lies on a face (within tolerance R);
+// `neighbours`, the authors' optional automatic rule: fewer than 5 bonds, or |Σ R û| > R over
+// the unit vectors û to the bonded neighbours (an open, one-sided neighbourhood).
+enum class SkinRule { ball, centre, neighbours };
+std::vector<char> skin_spheres(const Packing& packing, const BondList& bonds, SkinRule rule,
+                               double tolerance);
+
 }  // namespace demfem::dem

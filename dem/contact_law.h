@@ -4,6 +4,10 @@
 // force "on i" is what bond (i, j) applies to sphere i. Standard DEM = both extra terms off.
 #pragma once
 
+#include <algorithm>
+#include <array>
+#include <cmath>
+
 #include "dem/vec3.h"
 
 namespace demfem::dem {
@@ -67,9 +71,46 @@ inline Vec3 bounded_shear_force(Vec3 spring_force, double area, Vec3 previous_tr
   return spring_force + correction;
 }
 
+// The contact's local axes e_x', e_y' across the normal n (e_z' = n), built as the authors' code
+// builds them (docs/kratos-reading.md): e_x' from the largest of n's first two components, so
+// that it is well conditioned, then e_y' = n × e_x'.
+inline std::array<Vec3, 2> contact_local_axes(Vec3 n) {
+  Vec3 ex;
+  if (std::abs(n.x) >= 0.577)
+    ex = {-n.y, n.x, 0.0};
+  else if (std::abs(n.y) >= 0.577)
+    ex = {0.0, -n.z, n.y};
+  else
+    ex = {n.z, 0.0, -n.x};
+  ex = (1.0 / norm(ex)) * ex;
+  return {ex, cross(n, ex)};
+}
+
+// Eq. 18's correction A τ − (k_t δ_t)_step with each local component clipped to the magnitude
+// of the same component of A τ (the authors' code, docs/kratos-reading.md; not in the paper).
+// Returns the force on i. Unlike bounded_shear_force the result depends on the local axes.
+inline Vec3 component_clipped_shear_force(Vec3 spring_force, double area, Vec3 previous_traction,
+                                          Vec3 previous_spring_force, Vec3 n) {
+  const Vec3 target = area * previous_traction;
+  const Vec3 correction = target - previous_spring_force;
+  Vec3 clipped{};
+  for (const Vec3& e : contact_local_axes(n)) {
+    const double limit = std::abs(dot(target, e));
+    clipped += std::clamp(dot(correction, e), -limit, limit) * e;
+  }
+  return spring_force + clipped;
+}
+
 // Eq. 10 (one contact): the contribution l ⊗ F of a contact to Σ l_i ⊗ F_i, symmetrised.
 inline SymTensor stress_contribution(Vec3 branch, Vec3 force) {
   return symmetric_outer(branch, force);
+}
+
+// Eq. 10's symmetrisation in the authors' code (docs/kratos-reading.md): of each off-diagonal
+// pair T_ab, T_ba of T = Σ l ⊗ F, the one larger in magnitude (the mean is the paper's reading).
+inline SymTensor max_magnitude_symmetric(const std::array<double, 9>& t) {
+  auto larger = [](double a, double b) { return std::abs(a) >= std::abs(b) ? a : b; };
+  return {t[0], t[4], t[8], larger(t[5], t[7]), larger(t[2], t[6]), larger(t[1], t[3])};
 }
 
 // Eq. 11 (one contact): A |l| / 3, its contribution to the averaging volume V.

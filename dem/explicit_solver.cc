@@ -24,6 +24,7 @@ DemState initial_state(const UcsModel& model) {
   s.normal_force.assign(nb, 0.0);
   s.tangential_force.assign(nb, {});
   s.wall_normal_force.assign(model.wall_bonds.size(), 0.0);
+  if (model.options.rotational_spring_factor > 0) s.bond_rotation.assign(nb, {});
   return s;
 }
 
@@ -34,106 +35,9 @@ void sync_previous_spring(const UcsModel& model, DemState& state) {
 
 void evaluate_bond_forces(const UcsModel& model, DemState& state, double dt,
                           bool store_bond_forces) {
-  const long ns = long(model.spheres()), nb = long(model.bonds.size());
-  const bool poisson = model.options.law.poisson_term;
-  const bool shear = model.options.law.shear_term;
-  const bool rotations = model.options.law.rotations;
-  const bool skin_terms = model.options.skin_extra_terms;
-  const bool bounded = model.options.bound_shear_term;
-  const double nu = model.material.nu;
-  const bool strain_source =
-      shear && model.options.shear_source == ModelOptions::ShearSource::strain;
-  if (strain_source) displacement_gradients(model, state.u, state.gradient);
-  const double G = shear_modulus(model.material.E, nu);
-  const auto* bi = model.bonds.i.data();
-  const auto* bj = model.bonds.j.data();
-  state.bond_result.resize(std::size_t(nb));          // keeps its storage: no allocation per step
-  const bool store = store_bond_forces || rotations;  // the moments need the tangential forces
-
-  // Pass 1, over bonds: each bond's force from its two spheres' state; every write is the
-  // bond's own, so the pass runs in parallel without races.
-#pragma omp parallel for schedule(static)
-  for (long b = 0; b < nb; ++b) {
-    const int i = bi[b], j = bj[b];
-    const Vec3 d = model.offset0[b] + state.u[j] - state.u[i];
-    const double length = norm(d);
-    const Vec3 n = (1.0 / length) * d;
-    const double li = model.branch_i[b], lj = model.branch_j[b];
-    const SymTensor bond_stress = 0.5 * (state.stress[i] + state.stress[j]);
-    const bool extra = skin_terms || !(model.skin[i] || model.skin[j]);
-
-    const double indentation = model.bonds.initial_length[b] - length;
-    const double fn =
-        normal_force(model.kn[b], indentation,
-                     poisson && extra ? poisson_force(model.area[b], nu, bond_stress, n) : 0.0);
-
-    // Relative velocity of the contact point (j relative to i).
-    Vec3 dv = state.v[j] - state.v[i];
-    if (rotations) dv += cross(state.omega[j], -lj * n) - cross(state.omega[i], li * n);
-    const Vec3 previous_shear = state.shear_displacement[b];
-    Vec3 dt_shear = previous_shear;
-    dt_shear -= dot(dt_shear, n) * n;  // keep δ_t in the rotating tangent plane
-    dt_shear += dt * (dv - dot(dv, n) * n);
-    state.shear_displacement[b] = dt_shear;
-    const Vec3 spring = model.kt[b] * dt_shear;
-    Vec3 ft = spring;
-    if (shear && extra && strain_source) {
-      ft = spring +
-           strain_shear_correction(state.gradient[i], state.gradient[j], n, model.area[b], G);
-    } else if (shear && extra) {
-      // The previous step's spring force k_t δ_t, recomputed from δ_t (the same product it
-      // was, bit for bit) rather than stored: one array fewer to read and write per step.
-      Vec3 previous = model.kt[b] * previous_shear;
-      previous -= dot(previous, n) * n;
-      const Vec3 traction = tangential_traction(bond_stress, n);
-      ft = bounded ? bounded_shear_force(spring, model.area[b], traction, previous)
-                   : shear_force(spring, model.area[b], traction, previous);
-    }
-    if (store) {
-      state.normal_force[b] = fn;
-      state.tangential_force[b] = ft;
-    }
-    state.bond_result[b] = {ft - fn * n, n};  // force on i (−this on j), current normal
-  }
-
-  // Pass 2, over spheres: each sphere gathers its bonds in the fixed order of its bond list.
-  // Nothing is scattered, so the sums are the same, bit for bit, for any number of threads.
-  // l_i = li n, l_j = −lj n and F_j = −F_i: both ends add n ⊗ F_i scaled (Eq. 10), and both
-  // ends get the moment l n × F_t with their own l.
-  const double beta = model.options.stress_relaxation;
-#pragma omp parallel for schedule(static)
-  for (long s = 0; s < ns; ++s) {
-    Vec3 force{}, moment{};
-    SymTensor sum{};
-    for (int k = model.sphere_bond_offset[s]; k < model.sphere_bond_offset[s + 1]; ++k) {
-      const int entry = model.sphere_bonds[k];
-      const int b = entry >= 0 ? entry : ~entry;
-      const DemState::BondResult& r = state.bond_result[b];
-      const double l = model.sphere_bond_branch[k];  // |l| of this end
-      const double sign = entry >= 0 ? 1.0 : -1.0;   // the force on j is −F_i
-      force += sign * r.force;
-      sum += l * stress_contribution(r.normal, r.force);
-      if (rotations) moment += l * cross(r.normal, state.tangential_force[b]);
-    }
-    // Wall bonds, with the lagged stress this sphere had before this evaluation.
-    for (int k = model.sphere_wall_offset[s]; k < model.sphere_wall_offset[s + 1]; ++k) {
-      const WallBond& w = model.wall_bonds[std::size_t(k)];
-      const Vec3 n = wall_normal(w.side);
-      const double platen_uz = -double(w.side) * state.platen_travel;
-      double fn = 0;
-      const Vec3 f = wall_bond_force(w, model, state.u[s], platen_uz, state.stress[s], fn);
-      state.wall_normal_force[std::size_t(k)] = fn;
-      force += f;
-      sum += w.gap * stress_contribution(n, f);
-      if (rotations) moment += w.gap * cross(n, f);  // n × n = 0: the tangential part's moment
-    }
-    state.force[s] = force;
-    if (rotations) state.moment[s] = moment;
-    // The lagged stress that feeds the next evaluation (Eqs. 6, 18), optionally relaxed: a
-    // fraction β of the new value (β = 1 is the paper's scheme). The static answer is the same.
-    const SymTensor fresh = sphere_stress(model, std::size_t(s), sum);
-    state.stress[s] = beta == 1.0 ? fresh : beta * fresh + (1.0 - beta) * state.stress[s];
-  }
+  model.kernel.bond_pass(model, state, dt, store_bond_forces);
+  model.kernel.sphere_pass(model, state);
+  take_donor_stresses(model, state.stress);
 }
 
 double unbalanced_force_ratio(const UcsModel& model, const DemState& s) {
@@ -188,6 +92,23 @@ double critical_time_step(const UcsModel& model) {
   return omega2 > 0 ? 2.0 / std::sqrt(omega2) : 0.0;
 }
 
+Vec3 global_damping_force(double D, Vec3 force, Vec3 velocity) {
+  for (int k = 0; k < 3; ++k) {
+    const double fv = force[k] * velocity[k];
+    force[k] *= 1.0 - D * double((fv > 0) - (fv < 0));
+  }
+  return force;
+}
+
+double kratos_time_step(const UcsModel& model) {
+  constexpr double pi = 3.14159265358979323846;
+  double dt = INFINITY;
+  for (std::size_t s = 0; s < model.spheres(); ++s)
+    dt = std::min(
+        dt, 0.34 * std::sqrt(model.mass[s] / (model.material.E * pi * model.packing.radius[s])));
+  return model.options.law.rotations ? 0.5 * dt : dt;
+}
+
 double fundamental_omega(const UcsModel& model) {
   double total_mass = 0;
   for (double m : model.mass) total_mass += m;
@@ -210,6 +131,59 @@ double ramp(double t, double duration) {
 
 }  // namespace
 
+ExplicitStepper::ExplicitStepper(const UcsModel& model, const ExplicitOptions& options)
+    : model_(model), options_(options) {
+  constexpr double pi = 3.14159265358979323846;
+  critical_time_step_ = dem::critical_time_step(model);
+  time_step_ = options.time_step_factor * (options.time_step_rule == TimeStepRule::kratos
+                                               ? kratos_time_step(model)
+                                               : critical_time_step_);
+  fundamental_omega_ = dem::fundamental_omega(model);
+  damping_ = 2.0 * options.damping_ratio * fundamental_omega_;
+  ramp_time_ = options.ramp_periods * 2.0 * pi / fundamental_omega_;
+  const double dt = time_step_, c = damping_;
+  keep_ = (1.0 - 0.5 * c * dt) / (1.0 + 0.5 * c * dt);
+  gain_ = dt / (1.0 + 0.5 * c * dt);
+  platen_travel_ = 0.5 * options.strain * model.packing.box.size.z;  // half the shortening each
+  const std::size_t ns = model.spheres();
+  inv_mass_.resize(ns);
+  inv_inertia_.resize(ns);
+  for (std::size_t i = 0; i < ns; ++i) {
+    inv_mass_[i] = 1.0 / model.mass[i];
+    inv_inertia_[i] = 1.0 / model.inertia[i];
+  }
+}
+
+double ExplicitStepper::platen_velocity(long step) const {
+  const double t = double(step) * time_step_, dt = time_step_;
+  return platen_travel_ * (ramp(t + dt, ramp_time_) - ramp(t, ramp_time_)) / dt;
+}
+
+void ExplicitStepper::step(DemState& s, double platen_velocity, bool store_bond_forces) const {
+  const UcsModel& model = model_;
+  const std::size_t ns = model.spheres();
+  const double dt = time_step_, keep = keep_, gain = gain_, D = options_.global_damping;
+  const bool bonded = model.options.platens == Platens::bonded;
+  evaluate_bond_forces(model, s, dt, store_bond_forces);
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < ns; ++i) {
+    Vec3& v = s.v[i];
+    v = keep * v +
+        (gain * inv_mass_[i]) * (D > 0 ? global_damping_force(D, s.force[i], v) : s.force[i]);
+    if (model.platen[i] != 0) {
+      v.z = -model.platen[i] * platen_velocity;  // top (+1) moves down, bottom up
+      if (bonded) v.x = v.y = 0.0;
+    }
+    s.u[i] += dt * v;
+  }
+  s.platen_travel += dt * platen_velocity;  // as the platen spheres' u_z, bottom up
+  if (model.options.law.rotations)
+    for (std::size_t i = 0; i < ns; ++i)
+      s.omega[i] = keep * s.omega[i] +
+                   (gain * inv_inertia_[i]) *
+                       (D > 0 ? global_damping_force(D, s.moment[i], s.omega[i]) : s.moment[i]);
+}
+
 ExplicitResult run_ucs_explicit(const UcsModel& model, const ExplicitOptions& options,
                                 const ProgressCallback& progress,
                                 const CheckpointHooks& checkpoints) {
@@ -218,27 +192,17 @@ ExplicitResult run_ucs_explicit(const UcsModel& model, const ExplicitOptions& op
   r.state = checkpoints.resume_state ? *checkpoints.resume_state : initial_state(model);
   DemState& s = r.state;
   const std::size_t ns = model.spheres();
-  const bool rotations = model.options.law.rotations;
-  const bool bonded = model.options.platens == Platens::bonded;
-
-  r.critical_time_step = critical_time_step(model);
-  r.time_step = options.time_step_factor * r.critical_time_step;
-  r.fundamental_omega = fundamental_omega(model);
-  r.damping = 2.0 * options.damping_ratio * r.fundamental_omega;
-  r.ramp_time = options.ramp_periods * 2.0 * 3.14159265358979323846 / r.fundamental_omega;
-  const double dt = r.time_step, c = r.damping;
-  const double keep = (1.0 - 0.5 * c * dt) / (1.0 + 0.5 * c * dt);
-  const double gain = dt / (1.0 + 0.5 * c * dt);
+  const ExplicitStepper stepper(model, options);
+  r.critical_time_step = stepper.critical_time_step();
+  r.time_step = stepper.time_step();
+  r.fundamental_omega = stepper.fundamental_omega();
+  r.damping = stepper.damping();
+  r.ramp_time = stepper.ramp_time();
+  const double dt = r.time_step;
   const Vec3 L = model.packing.box.size;
-  const double platen_travel = 0.5 * options.strain * L.z;  // each platen moves half the shortening
   const double blowup_limit =
       options.blowup_factor * std::max(options.strain, 1e-12) * std::max({L.x, L.y, L.z});
 
-  std::vector<double> inv_mass(ns), inv_inertia(ns);
-  for (std::size_t i = 0; i < ns; ++i) {
-    inv_mass[i] = 1.0 / model.mass[i];
-    inv_inertia[i] = 1.0 / model.inertia[i];
-  }
   double previous_ratio = -1;
   long previous_check = 0;
   long step = checkpoints.resume_state ? checkpoints.resume_step : 0;
@@ -257,25 +221,7 @@ ExplicitResult run_ucs_explicit(const UcsModel& model, const ExplicitOptions& op
       }
     }
     // The per-bond forces are only read by the convergence check: stored on its steps.
-    evaluate_bond_forces(model, s, dt, (step + 1) % options.check_interval == 0);
-    const double t = step * dt;
-    const double platen_velocity =
-        platen_travel * (ramp(t + dt, r.ramp_time) - ramp(t, r.ramp_time)) / dt;
-#pragma omp parallel for schedule(static)
-    for (std::size_t i = 0; i < ns; ++i) {
-      Vec3& v = s.v[i];
-      v = keep * v + (gain * inv_mass[i]) * s.force[i];
-      if (model.platen[i] != 0) {
-        v.z = -model.platen[i] * platen_velocity;  // top (+1) moves down, bottom up
-        if (bonded) v.x = v.y = 0.0;
-      }
-      s.u[i] += dt * v;
-    }
-    s.platen_travel += dt * platen_velocity;  // as the platen spheres' u_z, bottom up
-    if (rotations)
-      for (std::size_t i = 0; i < ns; ++i) {
-        s.omega[i] = keep * s.omega[i] + (gain * inv_inertia[i]) * s.moment[i];
-      }
+    stepper.step(s, stepper.platen_velocity(step), (step + 1) % options.check_interval == 0);
 
     if ((step + 1) % options.check_interval != 0) continue;
     // Blow-up: non-finite values or displacements far beyond anything the load can cause.
@@ -286,6 +232,7 @@ ExplicitResult run_ucs_explicit(const UcsModel& model, const ExplicitOptions& op
       if (!std::isfinite(a)) finite = false;
       umax = std::max(umax, a);
     }
+    r.history.push_back({step + 1, umax, 0.0});
     if (!finite || umax > blowup_limit) {
       r.stable = false;
       r.unstable_step = step + 1;
@@ -294,15 +241,21 @@ ExplicitResult run_ucs_explicit(const UcsModel& model, const ExplicitOptions& op
                                     std::to_string(options.blowup_factor) + " x the imposed one";
       break;
     }
+    if (options.keep_reference_state &&
+        umax <= 2.0 * std::max(options.strain, 1e-12) * std::max({L.x, L.y, L.z})) {
+      r.reference_state = s;
+      r.reference_step = step + 1;
+    }
     r.unbalanced_ratio = unbalanced_force_ratio(model, s);
-    const bool ramp_done = (step + 1) * dt >= r.ramp_time;
+    r.history.back().unbalanced_ratio = r.unbalanced_ratio;
+    const bool ramp_done = double(step + 1) * dt >= r.ramp_time;
     long steps_left = -1;
     if (ramp_done && previous_ratio > r.unbalanced_ratio && r.unbalanced_ratio > 0) {
       const double rate =
-          std::log(previous_ratio / r.unbalanced_ratio) / (step + 1 - previous_check);
+          std::log(previous_ratio / r.unbalanced_ratio) / double(step + 1 - previous_check);
       if (rate > 0) steps_left = long(std::log(r.unbalanced_ratio / options.tolerance) / rate);
     } else if (!ramp_done) {
-      steps_left = long((r.ramp_time - (step + 1) * dt) / dt);
+      steps_left = long((r.ramp_time - double(step + 1) * dt) / dt);
     }
     previous_ratio = r.unbalanced_ratio;
     previous_check = step + 1;
@@ -314,13 +267,14 @@ ExplicitResult run_ucs_explicit(const UcsModel& model, const ExplicitOptions& op
     }
   }
   r.steps = step;
-  r.ramp_finished = step * dt >= r.ramp_time;
+  r.ramp_finished = double(step) * dt >= r.ramp_time;
   // Final force evaluation without moving (dt = 0): forces and stresses of the final state.
   if (r.stable && !r.interrupted) evaluate_bond_forces(model, s, 0.0);
   sync_previous_spring(model, s);
   r.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  r.bond_steps_per_second =
-      r.wall_seconds > 0 ? double(r.steps - first_step) * model.bonds.size() / r.wall_seconds : 0;
+  r.bond_steps_per_second = r.wall_seconds > 0 ? double(r.steps - first_step) *
+                                                     double(model.bonds.size()) / r.wall_seconds
+                                               : 0;
   return r;
 }
 

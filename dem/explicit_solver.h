@@ -12,15 +12,27 @@
 
 namespace demfem::dem {
 
+// How the time step is estimated: `gershgorin`, 2/ω_max from the bond network (docs/dem.md);
+// `kratos`, the authors' per-sphere 0.34 √(m / (E π R)), halved with rotations
+// (docs/kratos-reading.md §13). dt = time_step_factor · estimate either way.
+enum class TimeStepRule { gershgorin, kratos };
+
 struct ExplicitOptions {
   double strain = 1e-4;           // imposed compressive strain ε_z (shortening positive)
-  double time_step_factor = 0.3;  // dt = factor · critical estimate 2/ω_max (Gershgorin)
-  double damping_ratio = 1.0;     // ζ of the fundamental mode: c = 2 ζ ω_0
-  double ramp_periods = 1.0;      // ramp duration in fundamental periods 2π/ω_0
-  double tolerance = 1e-6;        // unbalanced force ratio that ends the hold phase
+  double time_step_factor = 0.3;  // dt = factor · the estimate of `time_step_rule`
+  TimeStepRule time_step_rule = TimeStepRule::gershgorin;
+  double damping_ratio = 1.0;  // ζ of the fundamental mode: c = 2 ζ ω_0
+  // D of the authors' non-viscous (Cundall) damping: each component of the net force and
+  // moment becomes F (1 − D sign(F v)) (docs/kratos-reading.md §12). 0: none.
+  double global_damping = 0.0;
+  double ramp_periods = 1.0;  // ramp duration in fundamental periods 2π/ω_0
+  double tolerance = 1e-6;    // unbalanced force ratio that ends the hold phase
   long max_steps = 200000;
   int check_interval = 20;       // steps between convergence and blow-up checks
   double blowup_factor = 100.0;  // |u| > factor · ε · L_max means the run exploded
+  // Keep the last checked state whose largest |u| was within twice the imposed ε L_max (the
+  // reference of a stability analysis, dem/stability.h). Costs a copy of the state per check.
+  bool keep_reference_state = false;
 };
 
 struct DemState {
@@ -37,6 +49,9 @@ struct DemState {
     Vec3 force, normal;  // force on sphere i, current unit normal
   };
   std::vector<BondResult> bond_result;          // scratch: per bond, written by the bond pass
+  std::vector<Vec3> damping_force;              // scratch: per bond, the dashpot's force on i
+  std::vector<Vec3> bond_moment;                // scratch: per bond, the springs' moment on i
+  std::vector<Vec3> bond_rotation;              // per bond: ω_j − ω_i accumulated (springs)
   std::vector<std::array<double, 9>> gradient;  // scratch: displacement gradients (strain source)
 };
 
@@ -65,6 +80,40 @@ struct ExplicitResult {
   double ramp_time = 0;
   double wall_seconds = 0;
   double bond_steps_per_second = 0;
+  // At every check: the step, the largest |u| (1-norm of a sphere's displacement) and the
+  // unbalanced force ratio (0 on the check that found a blow-up). A growing mode shows here as a
+  // straight line of log |u| against the step (docs/dem.md, "Stability").
+  struct Check {
+    long step;
+    double max_displacement, unbalanced_ratio;
+  };
+  std::vector<Check> history;
+  DemState reference_state;  // with keep_reference_state (empty otherwise)
+  long reference_step = -1;
+};
+
+// One explicit step of the UCS test: the time step, the damping and the platen ramp of the run,
+// and the update (forces, velocities, positions). The run loop and the stability analysis
+// (dem/stability.h) step through the same object.
+class ExplicitStepper {
+ public:
+  ExplicitStepper(const UcsModel& model, const ExplicitOptions& options);
+  // Forces at the state, then v and u (and ω) one step on, the platens at `platen_velocity`.
+  void step(DemState& state, double platen_velocity, bool store_bond_forces) const;
+  // The platens' velocity during step `step` (the quintic ramp, then 0).
+  double platen_velocity(long step) const;
+  double time_step() const { return time_step_; }
+  double critical_time_step() const { return critical_time_step_; }
+  double fundamental_omega() const { return fundamental_omega_; }
+  double damping() const { return damping_; }
+  double ramp_time() const { return ramp_time_; }
+
+ private:
+  const UcsModel& model_;
+  ExplicitOptions options_;
+  double time_step_ = 0, critical_time_step_ = 0, fundamental_omega_ = 0, damping_ = 0;
+  double ramp_time_ = 0, keep_ = 1, gain_ = 0, platen_travel_ = 0;
+  std::vector<double> inv_mass_, inv_inertia_;
 };
 
 // Called every check interval: step, unbalanced ratio, estimated steps left (−1 = unknown).
@@ -91,6 +140,14 @@ double unbalanced_force_ratio(const UcsModel& model, const DemState& state);
 
 // Gershgorin bound on the highest frequency of the bond network: dt_crit = 2 / ω_max.
 double critical_time_step(const UcsModel& model);
+
+// The authors' non-viscous damping (docs/kratos-reading.md §12): each component of a net force
+// (moment) loses the fraction D of itself when it pushes along the velocity (spin) and gains it
+// when it pushes against: F_k (1 − D sign(F_k v_k)).
+Vec3 global_damping_force(double D, Vec3 force, Vec3 velocity);
+
+// The authors' estimate: min over the spheres of 0.34 √(m / (E π R)), halved with rotations.
+double kratos_time_step(const UcsModel& model);
 
 // π √(E / ρ_eff) / L_max: the lowest axial / breathing mode of the specimen.
 double fundamental_omega(const UcsModel& model);

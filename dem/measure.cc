@@ -24,6 +24,14 @@ bool poisson_ratio_between(Vec3 initial, Vec3 final, double& nu) {
   return true;
 }
 
+double quantile(std::vector<double>& v, double q) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const double at = q * double(v.size() - 1);
+  const std::size_t lo = std::size_t(std::floor(at)), hi = std::min(lo + 1, v.size() - 1);
+  return v[lo] + (at - double(lo)) * (v[hi] - v[lo]);
+}
+
 namespace {
 
 // The two most distant centres: candidates are the extreme spheres along the 13 lattice
@@ -103,6 +111,8 @@ UcsMeasurements measure_ucs(const UcsModel& model, const DemState& state,
   std::vector<double> sphere_sum(ns, 0.0);
   std::vector<int> sphere_count(ns, 0);
   double sum = 0;
+  std::vector<double> inclined_nu;
+  double lateral_num = 0, lateral_den = 0, axial_num = 0, axial_den = 0;
   for (std::size_t k = 0; k < nb; ++k) {
     const int i = model.bonds.i[k], j = model.bonds.j[k];
     const Vec3 d0 = model.offset0[k];
@@ -113,6 +123,13 @@ UcsMeasurements measure_ucs(const UcsModel& model, const DemState& state,
     if (!poisson_ratio_between(d0, d0 + state.u[j] - state.u[i], nu)) continue;
     m.nu_per_bond[k] = nu;
     m.bond_inclined[k] = 1;
+    inclined_nu.push_back(nu);
+    const Vec3 d1 = d0 + state.u[j] - state.u[i];
+    const double xy0 = std::hypot(d0.x, d0.y), z0 = std::abs(d0.z);
+    lateral_num += (std::hypot(d1.x, d1.y) - xy0) * xy0;
+    lateral_den += xy0 * xy0;
+    axial_num += (std::abs(d1.z) - z0) * z0;
+    axial_den += z0 * z0;
     sum += nu;
     ++m.inclined_bonds;
     sphere_sum[i] += nu;
@@ -121,6 +138,13 @@ UcsMeasurements measure_ucs(const UcsModel& model, const DemState& state,
     ++sphere_count[j];
   }
   m.nu_bonds = m.inclined_bonds > 0 ? sum / m.inclined_bonds : 0.0;
+  if (m.inclined_bonds > 0) {
+    m.nu_bonds_median = quantile(inclined_nu, 0.5);
+    m.nu_bonds_p10 = quantile(inclined_nu, 0.1);
+    m.nu_bonds_p90 = quantile(inclined_nu, 0.9);
+    const double lateral = lateral_num / lateral_den, axial = axial_num / axial_den;
+    m.nu_bonds_fit = axial != 0 ? -lateral / axial : 0.0;
+  }
   m.nu_per_sphere.assign(ns, 0.0);
   for (std::size_t i = 0; i < ns; ++i)
     if (sphere_count[i] > 0) m.nu_per_sphere[i] = sphere_sum[i] / sphere_count[i];

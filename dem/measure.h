@@ -15,6 +15,10 @@ double macro_young_modulus(double reaction_force, double section, double strain)
 // Returns false (ν undefined) when either projection vanishes.
 bool poisson_ratio_between(Vec3 initial, Vec3 final, double& nu);
 
+// The q-quantile (0..1) of `values` by linear interpolation between order statistics; the
+// vector is reordered. 0 when empty.
+double quantile(std::vector<double>& values, double q);
+
 struct UcsMeasurements {
   double strain = 0;                             // ε_z imposed between the platen centre planes
   double reaction_top = 0, reaction_bottom = 0;  // compressive platen forces, N
@@ -23,6 +27,12 @@ struct UcsMeasurements {
   int diagonal_i = -1, diagonal_j = -1;
   double nu_bonds = 0;  // mean of Eq. 26 over inclined bonds
   long inclined_bonds = 0;
+  // Robust estimates over the same bonds (Eq. 26 per bond divides by the bond's own axial
+  // strain, so nearly horizontal bonds dominate the mean on a random packing): the median, the
+  // 10th and 90th percentiles, and a least-squares fit of the lateral and the axial strain to
+  // the bonds' elongations, ν = −ε_lat / ε_ax with ε_lat = Σ Δ_xy d_xy / Σ d_xy² and
+  // ε_ax = Σ Δ_z d_z / Σ d_z² (Δ the change of a bond's projection, d the projection).
+  double nu_bonds_median = 0, nu_bonds_p10 = 0, nu_bonds_p90 = 0, nu_bonds_fit = 0;
   double nu_faces = 0;  // side faces' mean lateral displacement
   // Interior: least-squares strain of the spheres at least `interior_layers` mean diameters
   // from every face; E_interior is the platen stress over that strain.

@@ -15,7 +15,9 @@
 #include <stdexcept>
 #include <string>
 
+#include "dem/arnoldi.h"
 #include "dem/contact_law.h"
+#include "dem/law_components.h"
 #include "dem/multigrid.h"
 
 namespace demfem::dem {
@@ -151,27 +153,33 @@ class LinearNetwork {
     stress_sum.assign(model_.spheres(), SymTensor{});
     for (std::size_t b = 0; b < model_.bonds.size(); ++b) {
       const int i = model_.bonds.i[b], j = model_.bonds.j[b];
-      const Vec3 n = normal_[b];
-      const SymTensor bond_stress = 0.5 * (lag_stress[i] + lag_stress[j]);
-      const bool extra = model_.options.skin_extra_terms || !(model_.skin[i] || model_.skin[j]);
+      // The explicit kernel's components on the linearised bond: fixed normal, δ_n = −n·Δu,
+      // δ_t the tangential part of Δu, and the lagged δ_t from the lagged displacements.
+      BondState st;
+      st.n = normal_[b];
       const Vec3 du = u[j] - u[i];
-      const double stretch = dot(n, du);
-      const double fn =
-          normal_force(model_.kn[b], -stretch,
-                       poisson && extra ? poisson_force(model_.area[b], nu, bond_stress, n) : 0.0);
-      const Vec3 spring = model_.kt[b] * (du - stretch * n);
-      Vec3 ft = spring;
-      if (shear && extra && strain_source) {
-        ft = spring + strain_shear_correction(gradient_[i], gradient_[j], n, model_.area[b], G);
-      } else if (shear && extra) {
-        const Vec3 lag_du = lag_u[j] - lag_u[i];
-        const Vec3 lag_spring = model_.kt[b] * (lag_du - dot(n, lag_du) * n);
-        ft = shear_force(spring, model_.area[b], tangential_traction(bond_stress, n), lag_spring);
-      }
-      const Vec3 f_on_i = ft - fn * n;
+      const double stretch = dot(st.n, du);
+      st.indentation = -stretch;
+      st.area = model_.area[b];
+      st.kn = model_.kn[b];
+      st.kt = model_.kt[b];
+      st.nu = nu;
+      st.G = G;
+      st.stress = 0.5 * (lag_stress[i] + lag_stress[j]);
+      st.shear = du - stretch * st.n;
+      const Vec3 lag_du = lag_u[j] - lag_u[i];
+      st.previous_shear = lag_du - dot(st.n, lag_du) * st.n;
+      st.gradient_i = strain_source ? &gradient_[std::size_t(i)] : nullptr;
+      st.gradient_j = strain_source ? &gradient_[std::size_t(j)] : nullptr;
+      const bool extra = model_.options.skin_extra_terms || !(model_.skin[i] || model_.skin[j]);
+      const double fn = poisson && extra ? PoissonNormal::force(st) : SpringNormal::force(st);
+      const Vec3 ft = !(shear && extra) ? SpringTangential::force(st)
+                      : strain_source   ? StrainShear::force(st)
+                                        : StressShear::force(st);
+      const Vec3 f_on_i = ft - fn * st.n;
       force[i] += f_on_i;
       force[j] -= f_on_i;
-      const SymTensor nf = stress_contribution(n, f_on_i);
+      const SymTensor nf = stress_contribution(st.n, f_on_i);
       stress_sum[i] += model_.branch_i[b] * nf;
       stress_sum[j] += model_.branch_j[b] * nf;
       if (normal_forces) (*normal_forces)[b] = fn;
@@ -378,8 +386,12 @@ class FixedPointMap {
     out.head(net_.free_count()) = (1.0 / u_scale_) * u_free;
     net_.forces(net_.displacements(u_free, with_supports), travel, lag_stress, lag_u, force_, sum_);
     const long o = net_.free_count();
+    stress_.resize(model_.spheres());
+    for (std::size_t i = 0; i < model_.spheres(); ++i)
+      stress_[i] = sphere_stress(model_, i, sum_[i]);
+    take_donor_stresses(model_, stress_);
     for (std::size_t i = 0; i < model_.spheres(); ++i) {
-      const SymTensor s = sphere_stress(model_, i, sum_[i]);
+      const SymTensor& s = stress_[i];
       const double v[6] = {s.xx, s.yy, s.zz, s.yz, s.xz, s.xy};
       for (int k = 0; k < 6; ++k) out(o + 6 * i + k) = v[k] / s_scale_;
     }
@@ -394,7 +406,7 @@ class FixedPointMap {
   std::vector<Vec3> prescribed_only_;  // the platen motion with every free DOF at zero
   std::vector<Vec3> at_rest_;          // every sphere at rest
   mutable std::vector<Vec3> force_;
-  mutable std::vector<SymTensor> sum_;
+  mutable std::vector<SymTensor> sum_, stress_;
 };
 
 // Restarted GMRES (modified Gram-Schmidt, Givens rotations) for (I − L) x = b, where L is the
@@ -485,8 +497,11 @@ StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options)
   const auto start = Clock::now();
   if (model.options.law.rotations)
     throw std::invalid_argument("the static solver has no rotational DOFs (set rotations off)");
-  if (model.options.bound_shear_term)
-    throw std::invalid_argument("the bounded shear term is not linear: use the explicit solver");
+  if (model.options.shear_clip != ShearClip::none)
+    throw std::invalid_argument("a clipped shear term is not linear: use the explicit solver");
+  if (model.options.symmetrisation != Symmetrisation::mean)
+    throw std::invalid_argument(
+        "the max-magnitude symmetrisation is not linear: use the explicit solver");
   StaticResult r;
   const LinearNetwork net(model, options.strain);
   const Eigen::SparseMatrix<double> K = net.stiffness();
@@ -579,6 +594,28 @@ StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options)
     }
     r.gain_seconds = seconds_since(gain_start);
   }
+  if (options.spectrum > 0 && spring_failure.empty() &&
+      (model.options.law.poisson_term || model.options.law.shear_term)) {
+    const auto spectrum_start = Clock::now();
+    map.set_solve_tolerance(1e-10);
+    Vector start(map.size());
+    for (long k = 0; k < start.size(); ++k) start(k) = std::sin(1.0 + 0.618 * double(k));
+    ArnoldiOptions ao;
+    ao.wanted = options.spectrum;
+    ao.krylov = std::max(40, 4 * options.spectrum);
+    try {
+      const ArnoldiResult a =
+          leading_eigenpairs([&](const Vector& y) { return Vector(map.linear(y)); }, start, ao);
+      for (const Eigenpair& p : a.pairs) {
+        r.spectrum.push_back(p.value);
+        r.spectrum_residual.push_back(p.residual);
+      }
+      r.spectrum_converged = a.converged;
+    } catch (const SpringSolveError&) {
+      r.spectrum.clear();  // no spectrum: the answer, if GMRES found one, stands
+    }
+    r.spectrum_seconds = seconds_since(spectrum_start);
+  }
   r.spring_solves = springs.solves();
   r.cg_iterations = springs.cg_iterations();
   if (!spring_failure.empty()) {
@@ -618,6 +655,7 @@ StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options)
   }
   sync_previous_spring(model, s);
   for (std::size_t i = 0; i < s.stress.size(); ++i) s.stress[i] = sphere_stress(model, i, sum[i]);
+  take_donor_stresses(model, s.stress);
 
   r.unbalanced_ratio = unbalanced_force_ratio(model, s);
   r.wall_seconds = seconds_since(start);

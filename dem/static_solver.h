@@ -13,7 +13,9 @@
 // iteration, to say whether the lagged (explicit) scheme could have reached it.
 #pragma once
 
+#include <complex>
 #include <string>
+#include <vector>
 
 #include "dem/explicit_solver.h"
 #include "dem/multigrid.h"
@@ -36,6 +38,8 @@ struct StaticOptions {
   int restart = 60;           // Krylov vectors kept between restarts
   int gain_iterations = 40;   // power iterations for the gain estimate at most
   GainEstimate gain = GainEstimate::automatic;
+  // > 0: the leading eigenvalues of the lagged update (its linear part), by Arnoldi.
+  int spectrum = 0;
   SpringSolverKind spring_solver = SpringSolverKind::automatic;
   long multigrid_above_unknowns = 50'000;
   MultigridOptions multigrid;
@@ -48,6 +52,13 @@ struct StaticResult {
   double residual = 0;        // final relative residual
   double feedback_gain = -1;  // spectral radius estimate of the lagged update (−1: not run)
   bool feedback_gain_converged = false;
+  // The leading eigenvalues of the lagged update's linear part L (StaticOptions::spectrum), by
+  // decreasing modulus, with their relative residuals. The fixed point (I − L) x = b exists and
+  // is unique unless 1 is an eigenvalue; the lagged iteration reaches it only if every |λ| < 1.
+  std::vector<std::complex<double>> spectrum;
+  std::vector<double> spectrum_residual;
+  bool spectrum_converged = false;
+  double spectrum_seconds = 0;
   double unbalanced_ratio = 0;  // of the final state, as the explicit solver defines it
   long equations = 0;           // unknowns of the fixed point: free displacements + 6 N stresses
   long matrix_nonzeros = 0;     // of the spring stiffness matrix (lower triangle)

@@ -61,7 +61,81 @@ void add_wall_bonds(UcsModel& m, const Packing& packing, const Material& materia
   }
 }
 
+// A dashpot on every bond: c = 2 γ √(m k) with m the pair's reduced mass, for k_n and k_t.
+void add_bond_dashpots(UcsModel& m, double ratio) {
+  const std::size_t nb = m.bonds.size();
+  m.dashpot_normal.resize(nb);
+  m.dashpot_tangential.resize(nb);
+  for (std::size_t b = 0; b < nb; ++b) {
+    const double mi = m.mass[std::size_t(m.bonds.i[b])], mj = m.mass[std::size_t(m.bonds.j[b])];
+    const double reduced = mi * mj / (mi + mj);
+    m.dashpot_normal[b] = 2.0 * ratio * std::sqrt(reduced * m.kn[b]);
+    m.dashpot_tangential[b] = 2.0 * ratio * std::sqrt(reduced * m.kt[b]);
+  }
+  if (m.bending_stiffness.empty()) return;
+  // The rotational springs get theirs from the reduced moment of inertia (the authors' code
+  // writes the pair's reduced mass here, which is not a rotational inertia).
+  m.dashpot_bending.resize(nb);
+  m.dashpot_torsion.resize(nb);
+  for (std::size_t b = 0; b < nb; ++b) {
+    const double Ii = m.inertia[std::size_t(m.bonds.i[b])];
+    const double Ij = m.inertia[std::size_t(m.bonds.j[b])];
+    const double reduced = Ii * Ij / (Ii + Ij);
+    m.dashpot_bending[b] = 2.0 * ratio * std::sqrt(reduced * m.bending_stiffness[b]);
+    m.dashpot_torsion[b] = 2.0 * ratio * std::sqrt(reduced * m.torsion_stiffness[b]);
+  }
+}
+
+// Bending and torsion springs of a bond of area A and length L0, the authors' (docs/kratos-
+// reading.md §11): E I / L0 and G J / L0 with the second moments of the circle of that area,
+// I = A² / (4π), J = 2 I, on the relative rotation scaled by (R1 + R2) / L0, times the factor.
+void add_rotational_springs(UcsModel& m) {
+  constexpr double pi = 3.14159265358979323846;
+  const std::size_t nb = m.bonds.size();
+  const double G = shear_modulus(m.material.E, m.material.nu);
+  m.bending_stiffness.resize(nb);
+  m.torsion_stiffness.resize(nb);
+  for (std::size_t b = 0; b < nb; ++b) {
+    const double I = m.area[b] * m.area[b] / (4.0 * pi), L0 = m.bonds.initial_length[b];
+    const double scale = (m.packing.radius[std::size_t(m.bonds.i[b])] +
+                          m.packing.radius[std::size_t(m.bonds.j[b])]) /
+                         L0;
+    const double factor = m.options.rotational_spring_factor * scale;
+    m.bending_stiffness[b] = factor * m.material.E * I / L0;
+    m.torsion_stiffness[b] = factor * G * 2.0 * I / L0;
+  }
+}
+
 }  // namespace
+
+// skin_stress = inner_neighbour, the authors' rule (docs/kratos-reading.md §8): each skin sphere
+// takes the stress of its first inner (non-skin) neighbour in bond order; a skin sphere without
+// one takes it from its first neighbour served that way, and in a third pass from one served in
+// the second. Every donor is then an inner sphere (a served neighbour's stress is its donor's).
+// A skin sphere reached by none of the three keeps its own.
+void choose_stress_donors(UcsModel& m) {
+  m.donor_spheres.clear();
+  const std::size_t ns = m.spheres();
+  m.stress_donor.assign(ns, -1);
+  std::vector<int> served_in(ns, 0);  // the pass that served a skin sphere (0: not yet)
+  for (int pass = 1; pass <= 3; ++pass)
+    for (std::size_t s = 0; s < ns; ++s) {
+      if (!m.skin[s] || served_in[s] != 0) continue;
+      for (int k = m.sphere_bond_offset[s]; k < m.sphere_bond_offset[s + 1]; ++k) {
+        const int entry = m.sphere_bonds[std::size_t(k)];
+        const int b = entry >= 0 ? entry : ~entry;
+        const std::size_t other =
+            std::size_t(entry >= 0 ? m.bonds.j[std::size_t(b)] : m.bonds.i[std::size_t(b)]);
+        const bool donor = pass == 1 ? !m.skin[other] : served_in[other] == pass - 1;
+        if (!donor) continue;
+        m.stress_donor[s] = pass == 1 ? int(other) : m.stress_donor[other];
+        served_in[s] = pass;
+        break;
+      }
+    }
+  for (std::size_t s = 0; s < ns; ++s)
+    if (m.stress_donor[s] >= 0) m.donor_spheres.push_back(int(s));
+}
 
 Vec3 wall_bond_force(const WallBond& w, const UcsModel& model, Vec3 u, double platen_uz,
                      const SymTensor& stress, double& fn) {
@@ -90,6 +164,7 @@ UcsModel make_ucs_model(Packing packing, BondList bonds, std::vector<double> are
   UcsModel m;
   m.material = material;
   m.options = options;
+  m.kernel = resolve_bond_kernel(options);
   const std::size_t nb = bonds.size(), ns = packing.size();
   const double G = shear_modulus(material.E, material.nu);
   m.kn.resize(nb);
@@ -146,18 +221,17 @@ UcsModel make_ucs_model(Packing packing, BondList bonds, std::vector<double> are
   constexpr double pi = 3.14159265358979323846;
   m.mass.resize(ns);
   m.inertia.resize(ns);
-  m.skin.assign(ns, 0);
   for (std::size_t s = 0; s < ns; ++s) {
     const double R = packing.radius[s];
     const double sphere_volume = 4.0 / 3.0 * pi * R * R * R;
+    if (options.volume_floor == VolumeFloor::sphere)
+      m.volume[s] = std::max(m.volume[s], sphere_volume);
     const double v =
         options.mass == MassModel::representative && m.volume[s] > 0 ? m.volume[s] : sphere_volume;
     m.mass[s] = material.density * v * options.mass_scaling;
     m.inertia[s] = 0.4 * m.mass[s] * R * R;
-    const Vec3 p = packing.position[s], L = packing.box.size;
-    const double to_face = std::min({p.x, p.y, p.z, L.x - p.x, L.y - p.y, L.z - p.z});
-    m.skin[s] = to_face < R * (1.0 + options.face_tolerance);
   }
+  m.skin = skin_spheres(packing, bonds, options.skin_rule, options.face_tolerance);
   m.coordination = coordination(bonds, ns);
   m.sphere_bond_offset.assign(ns + 1, 0);
   for (std::size_t s = 0; s < ns; ++s)
@@ -177,6 +251,9 @@ UcsModel make_ucs_model(Packing packing, BondList bonds, std::vector<double> are
   m.area = std::move(areas);
   m.bonds = std::move(bonds);
   m.packing = std::move(packing);
+  if (options.skin_stress == SkinStress::inner_neighbour) choose_stress_donors(m);
+  if (options.rotational_spring_factor > 0) add_rotational_springs(m);
+  if (options.bond_damping_ratio > 0) add_bond_dashpots(m, options.bond_damping_ratio);
   return m;
 }
 

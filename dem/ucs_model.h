@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "dem/bond_kernel.h"
 #include "dem/bonds.h"
 #include "dem/packing.h"
 
@@ -31,6 +32,16 @@ enum class Platens { frictionless, bonded };
 // the cell's face on it, and every cell's faces on the box walls close its Eq. 11 volume
 // (needs the cells' wall areas: exact areas; docs/dem.md).
 enum class PlatenContact { centres, cells };
+// Eq. 18's correction A τ − (k_t δ_t)_step: unbounded (the paper), bounded in magnitude by |A τ|,
+// or clipped per local component to |A σ'_{k,z'}| (the authors' code).
+enum class ShearClip { none, norm, component };
+// Eq. 10's Σ l ⊗ F made symmetric by the mean of T and Tᵀ (the paper's reading), or by keeping
+// the larger-magnitude of T_ab, T_ba (the authors' code).
+enum class Symmetrisation { mean, max_magnitude };
+// A skin sphere's lagged stress: its own (Eq. 10), or an inner neighbour's (the authors' code).
+enum class SkinStress { own, inner_neighbour };
+// Eq. 11's V as it is, or floored at the sphere's own volume (the authors' code).
+enum class VolumeFloor { none, sphere };
 
 struct ModelOptions {
   LawOptions law;
@@ -47,11 +58,20 @@ struct ModelOptions {
   // of the surroundings (gain ≈ 1 feedback, method notes §6); or `strain`, the same derivative
   // read from the least-squares displacement gradient of the surroundings (no stress feedback).
   enum class ShearSource { stress, strain } shear_source = ShearSource::stress;
-  // false: bonds with a skin sphere (ball reaching a face) get neither extra term, as in the
-  // authors' code (method notes §9); true: every bond gets them (the paper is silent).
+  // false: bonds with a skin sphere get neither extra term, as in the authors' code (method
+  // notes §9); true: every bond gets them (the paper is silent).
   bool skin_extra_terms = true;
-  // Bound Eq. 18's correction by |A τ| (bounded_shear_force, the authors' code).
-  bool bound_shear_term = false;
+  ShearClip shear_clip = ShearClip::none;
+  Symmetrisation symmetrisation = Symmetrisation::mean;
+  SkinStress skin_stress = SkinStress::own;
+  SkinRule skin_rule = SkinRule::ball;
+  VolumeFloor volume_floor = VolumeFloor::none;
+  // Bending and torsion springs, this factor times E I / L0 and G J / L0, on every bond (needs
+  // law.rotations; 0: none). The authors' code: 1 in the paper's era, a ROTATIONAL_MOMENT_
+  // COEFFICIENT (0 by default, 0.01 in their tests) later (docs/kratos-reading.md §11).
+  double rotational_spring_factor = 0.0;
+  // γ of a dashpot c = 2 γ √(m k) on every bond, m the pair's reduced mass (0: no dashpot).
+  double bond_damping_ratio = 0.0;
   PlatenContact platen_contact = PlatenContact::centres;
 };
 
@@ -97,6 +117,14 @@ struct UcsModel {
   // [sphere_wall_offset[s], sphere_wall_offset[s + 1]) (all zero without wall bonds).
   std::vector<WallBond> wall_bonds;
   std::vector<int> sphere_wall_offset;
+  // skin_stress = inner_neighbour: the sphere whose stress each skin sphere takes (−1: its own).
+  std::vector<int> stress_donor;
+  std::vector<int> donor_spheres;  // the skin spheres that take a donor's stress, ascending
+  // Per bond, only when chosen: dashpot coefficients (N s/m), rotational springs (N m/rad).
+  std::vector<double> dashpot_normal, dashpot_tangential;    // N s/m
+  std::vector<double> bending_stiffness, torsion_stiffness;  // N m/rad
+  std::vector<double> dashpot_bending, dashpot_torsion;      // N m s/rad (springs + dashpot)
+  BondKernel kernel;  // the law's components, resolved from `options` (dem/bond_kernel.h)
 
   std::size_t spheres() const { return packing.size(); }
 };
@@ -133,5 +161,16 @@ Vec3 strain_shear_correction(const std::array<double, 9>& gradient_i,
 // inverse fabric with `stress_estimate = fabric`).
 SymTensor sphere_stress(const UcsModel& model, std::size_t sphere,
                         const SymTensor& branch_force_sum);
+
+// skin_stress = inner_neighbour: which inner sphere's stress each skin sphere takes (fills
+// stress_donor and donor_spheres from `skin`; make_ucs_model calls it).
+void choose_stress_donors(UcsModel& model);
+
+// skin_stress = inner_neighbour: once every sphere has its own stress, each skin sphere takes its
+// donor's (the donors are inner spheres, so the order does not matter).
+inline void take_donor_stresses(const UcsModel& model, std::vector<SymTensor>& stress) {
+  for (const int s : model.donor_spheres)
+    stress[std::size_t(s)] = stress[std::size_t(model.stress_donor[std::size_t(s)])];
+}
 
 }  // namespace demfem::dem

@@ -1,4 +1,4 @@
-add_executable(dem_tests test_packing.cc test_laws.cc test_ucs.cc test_static.cc test_multigrid.cc
+add_executable(dem_tests test_packing.cc test_laws.cc test_ucs.cc test_static.cc test_multigrid.cc test_readings.cc
                          test_wall_bonds.cc)
 target_link_libraries(dem_tests PRIVATE demfem_dem GTest::gtest_main)
 target_compile_options(dem_tests PRIVATE ${DEMFEM_WARNINGS})
