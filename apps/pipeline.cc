@@ -541,7 +541,8 @@ void add_step_spectrum(const RunContext& ctx, const dem::UcsModel& model,
   const dem::DemState& reference = r.reference_step >= 0 ? r.reference_state : r.state;
   dem::StepSpectrumOptions so;
   so.wanted = int(ctx.scene.dem.spectrum);
-  so.krylov = std::max(24, 3 * so.wanted);
+  so.krylov = std::max(16, 4 * so.wanted);
+  so.max_restarts = 2;  // the leading multipliers to ~1e-4 within a few thousand steps
   so.steps_per_application = int(ctx.scene.dem.spectrum_steps);
   const auto start = std::chrono::steady_clock::now();
   const dem::StepSpectrum sp = dem::explicit_step_spectrum(model, eo, reference, so);

@@ -260,11 +260,6 @@ Scene parse_scene(const nlohmann::json& json, const std::string& source_path) {
                         "rotational springs need dem.rotations = true (got " +
                             format_value(d.rotational_spring_factor) + " without rotations)");
     d.solver = r.choice("solver", {"explicit", "static"}, "explicit");
-    JsonReader::require(!(d.solver == "static" && d.rotations), r.key_path("solver"),
-                        "\"static\" has no rotational DOFs: set dem.rotations to false");
-    JsonReader::require(!(d.solver == "static" && d.symmetrisation != "mean"), r.key_path("solver"),
-                        "\"static\" solves a linear law: symmetrisation must be \"mean\" (got \"" +
-                            d.symmetrisation + "\")");
     d.static_tolerance = r.number("static_tolerance", 1e-10);
     JsonReader::require(d.static_tolerance > 0 && d.static_tolerance < 1,
                         r.key_path("static_tolerance"),
@@ -307,6 +302,21 @@ Scene parse_scene(const nlohmann::json& json, const std::string& source_path) {
                         "clips the stress source's correction: with shear_source \"strain\" it "
                         "must be \"none\" (got \"" +
                             d.shear_clip + "\")");
+    std::string nonlinear;  // the reading's choices the static solver cannot take
+    if (d.rotations) nonlinear += " rotations = false,";
+    if (d.symmetrisation != "mean") nonlinear += " symmetrisation = \"mean\",";
+    if (d.shear_clip != "none") nonlinear += " shear_clip = \"none\",";
+    if (!nonlinear.empty()) nonlinear = nonlinear.substr(1, nonlinear.size() - 2);
+    JsonReader::require(!(d.solver == "static" && d.reading == "kratos" && !nonlinear.empty()),
+                        r.key_path("solver"),
+                        "\"static\" solves a linear law without rotations; the authors' reading "
+                        "needs the explicit solver, or set dem." +
+                            nonlinear);
+    JsonReader::require(!(d.solver == "static" && d.rotations), r.key_path("solver"),
+                        "\"static\" has no rotational DOFs: set dem.rotations to false");
+    JsonReader::require(!(d.solver == "static" && d.symmetrisation != "mean"), r.key_path("solver"),
+                        "\"static\" solves a linear law: symmetrisation must be \"mean\" (got \"" +
+                            d.symmetrisation + "\")");
     JsonReader::require(!(d.solver == "static" && d.shear_clip != "none"), r.key_path("solver"),
                         "\"static\" solves a linear law: shear_clip must be \"none\" (got \"" +
                             d.shear_clip + "\")");

@@ -121,6 +121,12 @@ def main():
                     jobs.append(((name, "cells_strain"), *variant_scene(
                         args, scene, name, "cells-strain",
                         {**cells, "dem": {**cells["dem"], "shear_source": "strain"}})))
+                # The authors' reading of the method (dem.reading = kratos, docs/dem.md), explicit,
+                # within a step budget: their bond dashpots damp the lowest modes weakly.
+                budget = 10000 if packing == "cartesian" else 20000
+                jobs.append(((name, "kratos"), *variant_scene(
+                    args, scene, name, "kratos",
+                    {"dem": {"reading": "kratos", "max_steps": budget}})))
                 if packing == "random":  # the platens touching only the centres on their planes
                     jobs.append(((name, "cells_centres"), *variant_scene(
                         args, scene, name, "cells-centres",
@@ -134,6 +140,7 @@ def main():
         cd = results[(name, "cells")].get("dem", {})
         sd = results.get((name, "cells_strain"), {}).get("dem", {})
         pd = results.get((name, "cells_centres"), {}).get("dem", {})
+        kd = results.get((name, "kratos"), {}).get("dem", {})
         measure = PAPER_MEASURE[packing]
         row = {
             "scene": name, "packing": packing, "law": law, "nu_input": nu,
@@ -146,6 +153,9 @@ def main():
             "E_error": d.get("E_error"), "nu_error": d.get(measure + "_error"),
             "nu_diagonal_error": d.get("nu_diagonal_error"),
             "nu_bonds_error": d.get("nu_bonds_error"),
+            "nu_bonds_median_error": d.get("nu_bonds_median_error"),
+            "nu_bonds_fit_error": d.get("nu_bonds_fit_error"),
+            "nu_bonds_p10": d.get("nu_bonds_p10"), "nu_bonds_p90": d.get("nu_bonds_p90"),
             "nu_faces_error": d.get("nu_faces_error"),
             "E_interior_error": d.get("E_interior_error"),
             "nu_interior_error": d.get("nu_interior_error"),
@@ -166,6 +176,11 @@ def main():
             "cells_centres_E_error": pd.get("E_error"),
             "cells_centres_nu_error": pd.get(measure + "_error"),
             "cells_centres_E_interior_error": pd.get("E_interior_error"),
+            "kratos_stable": kd.get("stable"), "kratos_unstable_step": kd.get("unstable_step"),
+            "kratos_converged": kd.get("converged"), "kratos_steps": kd.get("steps"),
+            "kratos_unbalanced_ratio": kd.get("unbalanced_ratio"),
+            "kratos_E_error": kd.get("E_error"), "kratos_nu_error": kd.get(measure + "_error"),
+            "kratos_nu_faces_error": kd.get("nu_faces_error"),
             "wall_seconds": round(s.get("wall", 0), 1), "error": s.get("error"),
             "commit": s.get("demfem", {}).get("commit"),
         }
@@ -246,6 +261,24 @@ def seed_scatter():
             "sphere held by a few bonds can move it by tens of per cent.", ""]
 
 
+def spread(r):
+    """The 10th to 90th percentile of the per-bond ν (Eq. 26 on each inclined bond)."""
+    if r["nu_bonds_p10"] is None:
+        return "—"
+    return f"{r['nu_bonds_p10']:.2f} – {r['nu_bonds_p90']:.2f}"
+
+
+def kratos_cells(r):
+    """The authors'-reading columns of a row: E, ν, outcome."""
+    if r["kratos_stable"] is None:
+        return " — | — | — |"
+    if not r["kratos_stable"]:
+        return f" | | **unstable at step {r['kratos_unstable_step']}** |"
+    outcome = (f"{r['kratos_steps']} steps" if r["kratos_converged"] else
+               f"bounded ({r['kratos_steps']} steps, unbalanced {r['kratos_unbalanced_ratio']:.1e})")
+    return f" {pct(r['kratos_E_error'])} | {pct(r['kratos_nu_error'])} | {outcome} |"
+
+
 def write(rows, out):
     with open(out + ".csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
@@ -257,7 +290,12 @@ def write(rows, out):
              f"(commit {', '.join(commits)}); do not edit by hand. Errors are relative to the "
              "input E = 1 GPa and ν; \"paper\" is the published value. The ν column uses the "
              "paper's measure for that packing (longest diagonal; bond average on the staggered "
-             "packing); the other measures follow. Interior = spheres at least two mean "
+             "packing, its plain mean as the paper takes it); the other measures follow. The bond "
+             "average is given three ways, because Eq. 26 per bond divides by the bond's own axial "
+             "strain and nearly horizontal bonds dominate a plain mean on a random packing: the "
+             "mean, the median, and a least-squares fit of the lateral and axial strains to the "
+             "bonds' elongations (docs/dem.md, Measurements), with the 10th–90th percentile of "
+             "the per-bond ν. Interior = spheres at least two mean "
              "diameters from every face (E: platen stress over the interior's fitted strain). The "
              "last two columns rerun the same scene on the exact power-diagram areas "
              "(`dem.area_model = exact`, CGAL). The last three rerun it on exact cells with the static "
@@ -266,13 +304,18 @@ def write(rows, out):
              "(`dem.platen_contact = cells`, the default with exact areas; ν by the paper's "
              "measure, then by the side faces); for the improved law the last two rerun that with "
              "the shear term's source switched to the strain of the surroundings "
-             "(`dem.shear_source = strain`, docs/dem.md). The runs "
+             "(`dem.shear_source = strain`, docs/dem.md). The last three rerun the scene under "
+             "the authors' reading (`dem.reading = kratos`: their code's choices, docs/dem.md and "
+             "docs/kratos-reading.md; explicit, 20,000 steps at most, 10,000 on the cartesian "
+             "cube; *bounded* = stable but short of the unbalanced-force tolerance, the figures "
+             "those of the last state); reports/paper-readings.md switches each of their choices "
+             "alone. The runs "
              "go two at a time with one thread each (`--jobs`); \"wall s\" is a run's own time. "
              "reports/random-study.md varies the random specimen further.", ""]
     for nu in (0.2, 0.35):
         lines += [f"## ν = {nu} (Table {2 if nu == 0.2 else 3})", "",
-                  "| packing | law | E error | paper | ν error | paper | ν measure | ν diag | ν bonds | ν faces | E interior | ν interior | steps | wall s | exact areas: E | exact: ν | exact cells, static: E | ν | ν faces | strain source: E | ν |",
-                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+                  "| packing | law | E error | paper | ν error | paper | ν measure | ν diag | ν bonds: mean | median | fit | p10–p90 | ν faces | E interior | ν interior | steps | wall s | exact areas: E | exact: ν | exact cells, static: E | ν | ν faces | strain source: E | ν | authors' reading: E | ν | outcome |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for r in rows:
             if r["nu_input"] != nu:
                 continue
@@ -295,17 +338,20 @@ def write(rows, out):
                 exact += " no fixed point | |"
             else:
                 exact += f" {pct(r['cells_strain_E_error'])} | {pct(r['cells_strain_nu_error'])} |"
+            exact += kratos_cells(r)
             if r["error"]:
                 lines.append(f"| {r['packing']} | {r['law']} | error: {r['error']} |||||||||||| {r['wall_seconds']} |")
                 continue
             if not r["stable"]:
-                lines.append(f"| {r['packing']} | {r['law']} | **unstable at step {r['unstable_step']}** | {r['paper_E_error_pct']:+.1f} % | — | {r['paper_nu_error_pct']:+.1f} % | | | | | | | {r['steps']} | {r['wall_seconds']} " + exact)
+                lines.append(f"| {r['packing']} | {r['law']} | **unstable at step {r['unstable_step']}** | {r['paper_E_error_pct']:+.1f} % | — | {r['paper_nu_error_pct']:+.1f} % | | | | | | | | | | {r['steps']} | {r['wall_seconds']} " + exact)
                 continue
             conv = "" if r["converged"] else " (not converged)"
             lines.append(
                 f"| {r['packing']} | {r['law']} | {pct(r['E_error'])} | {r['paper_E_error_pct']:+.1f} % | "
                 f"{pct(r['nu_error'])} | {r['paper_nu_error_pct']:+.1f} % | {r['nu_measure'].replace('nu_', '')} | "
-                f"{pct(r['nu_diagonal_error'])} | {pct(r['nu_bonds_error'])} | {pct(r['nu_faces_error'])} | "
+                f"{pct(r['nu_diagonal_error'])} | {pct(r['nu_bonds_error'])} | "
+                f"{pct(r['nu_bonds_median_error'])} | {pct(r['nu_bonds_fit_error'])} | "
+                f"{spread(r)} | {pct(r['nu_faces_error'])} | "
                 f"{pct(r['E_interior_error'])} | {pct(r['nu_interior_error'])} | {r['steps']}{conv} | {r['wall_seconds']} " + exact)
         lines.append("")
     lines += differences(rows)

@@ -5,6 +5,7 @@
 
 #include <vector>
 
+#include "bench/dem/legacy_kernel.h"
 #include "dem/area_models.h"
 #include "dem/explicit_solver.h"
 
@@ -44,6 +45,24 @@ void BM_BondKernel(benchmark::State& state) {
   state.SetLabel(state.range(0) ? "improved" : "standard");
 }
 BENCHMARK(BM_BondKernel)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+// The same evaluation by the kernel before the law's parts became components (commit 82a0bad):
+// bench/kernel_compare.py times both in alternating rounds.
+void BM_BondKernelLegacy(benchmark::State& state) {
+  const UcsModel& m = staggered_model(state.range(0) == 1);
+  DemState s = initial_state(m);
+  for (std::size_t i = 0; i < m.spheres(); ++i)
+    s.u[i] = s.v[i] = {0, 0, -1e-4 * m.packing.position[i].z};
+  const double dt = 1e-6;
+  for (auto _ : state) {
+    legacy_evaluate_bond_forces(m, s, dt, false);
+    benchmark::DoNotOptimize(s.force.data());
+  }
+  state.counters["bond_steps_per_s"] =
+      benchmark::Counter(double(m.bonds.size()), benchmark::Counter::kIsIterationInvariantRate);
+  state.SetLabel(state.range(0) ? "improved" : "standard");
+}
+BENCHMARK(BM_BondKernelLegacy)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 void BM_ExplicitSteps(benchmark::State& state) {
   const UcsModel& m = staggered_model(state.range(0) == 1);

@@ -24,6 +24,11 @@ endif()
 add_test(NAME app.unstable_is_reported
          COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_unstable.py ${DEMFEM_EXE}
                  ${CMAKE_CURRENT_SOURCE_DIR}/unstable_nu05.json ${CMAKE_CURRENT_BINARY_DIR}/unstable)
+add_test(NAME app.spectrum_predicts_the_blowup
+         COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_spectrum.py ${DEMFEM_EXE}
+                 ${PROJECT_SOURCE_DIR}/scenes/studies/staggered_nu50_spectrum.json
+                 ${CMAKE_CURRENT_BINARY_DIR}/spectrum)
+set_tests_properties(app.spectrum_predicts_the_blowup PROPERTIES TIMEOUT 120)
 add_test(NAME app.sweep
          COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_sweep.py ${DEMFEM_EXE}
                  ${CMAKE_CURRENT_SOURCE_DIR}/small_staggered.json ${CMAKE_CURRENT_BINARY_DIR}/sweep
