@@ -538,6 +538,17 @@ std::string solve_static(const RunContext& ctx, const dem::UcsModel& model, dem:
 // they predict beside the growth the run showed.
 void add_step_spectrum(const RunContext& ctx, const dem::UcsModel& model,
                        const dem::ExplicitOptions& eo, const dem::ExplicitResult& r, json& j) {
+  // Keeping the larger of T_ab, T_ba switches at a symmetric tensor, and the lagged stresses sit
+  // next to one: the finite-difference "linearisation" is then no linear operator and Arnoldi's
+  // multipliers mean nothing (seen: |mu| = 0.09 on a run that exploded in 40 steps).
+  if (ctx.scene.dem.symmetrisation == "max_magnitude") {
+    j["step_spectrum"] = nullptr;
+    j["predicted_growth_per_step"] = nullptr;
+    j["step_spectrum_reason"] =
+        "not computed: the max-magnitude symmetrisation is not differentiable at a symmetric "
+        "stress, so the one-step map has no linearisation there";
+    return;
+  }
   const dem::DemState& reference = r.reference_step >= 0 ? r.reference_state : r.state;
   dem::StepSpectrumOptions so;
   so.wanted = int(ctx.scene.dem.spectrum);
@@ -616,7 +627,8 @@ std::string solve_explicit(const RunContext& ctx, const dem::UcsModel& model, de
   j["solve_seconds"] = r.wall_seconds;
   j["bond_steps_per_second"] = r.bond_steps_per_second;
   j["ramp_finished"] = r.ramp_finished;
-  if (!r.stable) j["measured_growth_per_step"] = dem::measured_growth_per_step(r.history, 0.02);
+  if (!r.stable)  // null: fewer than three checks while it grew
+    j["measured_growth_per_step"] = finite_or_null(dem::measured_growth_per_step(r.history, 0.02));
   if (s.dem.spectrum > 0) add_step_spectrum(ctx, model, eo, r, j);
   state = std::move(r.state);
   if (!r.stable) {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "dem/arnoldi.h"
 
@@ -183,15 +184,16 @@ StepSpectrum explicit_step_spectrum(const UcsModel& model, const ExplicitOptions
 
 double measured_growth_per_step(const std::vector<ExplicitResult::Check>& history,
                                 double floor_factor) {
-  if (history.size() < 3) return 0.0;
+  const double unmeasurable = std::numeric_limits<double>::quiet_NaN();
+  if (history.size() < 3) return unmeasurable;
   const double final_u = history.back().max_displacement;
-  if (!(final_u > 0) || !std::isfinite(final_u)) return 0.0;
+  if (!(final_u > 0) || !std::isfinite(final_u)) return unmeasurable;
   std::size_t first = history.size() - 1;
   while (first > 0 && history[first - 1].max_displacement >= floor_factor * final_u &&
          std::isfinite(history[first - 1].max_displacement))
     --first;
   const std::size_t n = history.size() - first;
-  if (n < 3) return 0.0;
+  if (n < 3) return unmeasurable;
   double sx = 0, sy = 0, sxx = 0, sxy = 0;
   for (std::size_t i = first; i < history.size(); ++i) {
     const double x = double(history[i].step), y = std::log(history[i].max_displacement);

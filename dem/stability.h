@@ -43,7 +43,8 @@ StepSpectrum explicit_step_spectrum(const UcsModel& model, const ExplicitOptions
 
 // The growth rate per step that the run's own history shows: the slope of ln max |u| over the
 // checks from the last time the displacement was below `floor_factor` × its final value (a
-// least-squares line); 0 when there are fewer than three such checks.
+// least-squares line); NaN (not measurable) when there are fewer than three such checks, as
+// for a run that explodes within a few check intervals.
 double measured_growth_per_step(const std::vector<ExplicitResult::Check>& history,
                                 double floor_factor = 1e-3);
 

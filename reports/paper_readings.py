@@ -27,14 +27,17 @@ import time
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 # The disputed cells (issue 15): scene, the paper's E and ν errors (%), the ν measure the paper
-# quotes for that packing, and the step budget of one explicit run (the authors' bond dashpots
-# damp the lowest modes weakly: runs under them end bounded but unconverged at the budget, and
-# say so). Random ν = 0.35 runs the two readings only; the ablation of ν = 0.2 stands for it.
+# quotes for that packing, and the step budget of one explicit run. The authors' bond dashpots
+# damp the lowest modes weakly: runs under them end bounded but unconverged at the budget and
+# say so; their figures at equilibrium come from the static rows below, and whether they grow
+# from the step spectrum (a multiplier above 1 grows whatever the budget). The budget is past
+# the step at which demfem's reading explodes on each cell (400 random, 4,520 cartesian).
+# Random ν = 0.35 runs the two readings only; the ablation of ν = 0.2 stands for it.
 CELLS = {
-    "staggered_nu20": ("staggered_nu20_improved", 0.7, 0.4, "nu_bonds", 20000),
-    "random_nu20": ("random_nu20_improved", -1.2, -3.0, "nu_diagonal", 20000),
-    "cartesian_nu35": ("cartesian_nu35_improved", -0.6, 0.22, "nu_diagonal", 10000),
-    "random_nu35": ("random_nu35_improved", -1.2, -5.1, "nu_diagonal", 20000),
+    "staggered_nu20": ("staggered_nu20_improved", 0.7, 0.4, "nu_bonds", 6000),
+    "random_nu20": ("random_nu20_improved", -1.2, -3.0, "nu_diagonal", 6000),
+    "cartesian_nu35": ("cartesian_nu35_improved", -0.6, 0.22, "nu_diagonal", 6000),
+    "random_nu35": ("random_nu35_improved", -1.2, -5.1, "nu_diagonal", 6000),
 }
 READINGS_ONLY = {"random_nu35"}
 
@@ -59,6 +62,11 @@ SPECIMENS = [
 # update by Arnoldi): (key, label, scene, dem changes). The first four ask, for each disputed
 # cell under demfem's reading, whether a fixed point exists; the last two check the authors'
 # skin areas on the cartesian cube against the hand figure (older copies, α from 4 bonds).
+# The authors' reading without the choices a linear solve cannot take (rotations, the
+# max-magnitude symmetrisation, the component clip): its fixed point and the spectrum of its
+# lagged update. Mass, damping and time step do not move a fixed point.
+AUTHORS_LINEAR = {"reading": "kratos", "rotations": False, "rotational_spring_factor": 0.0,
+                  "symmetrisation": "mean", "shear_clip": "none"}
 AUTHORS_AREAS = {"alpha": {"boundary": "skin_formula", "combine": "inner_end", "min_faces": 4},
                  "skin_rule": "centre"}
 STATIC = [
@@ -67,6 +75,12 @@ STATIC = [
     ("static_random_nu35", "random, ν = 0.35, demfem's reading", "random_nu35_improved", {}),
     ("static_cartesian_nu35", "cartesian, ν = 0.35, demfem's reading", "cartesian_nu35_improved",
      {}),
+    ("static_staggered_nu20_authors", "staggered, ν = 0.2, the authors' reading (linear part)",
+     "staggered_nu20_improved", AUTHORS_LINEAR),
+    ("static_random_nu20_authors", "random, ν = 0.2, the authors' reading (linear part)",
+     "random_nu20_improved", AUTHORS_LINEAR),
+    ("static_cartesian_nu35_authors", "cartesian, ν = 0.35, the authors' reading (linear part)",
+     "cartesian_nu35_improved", AUTHORS_LINEAR),
     ("static_cartesian_skin_standard", "cartesian, ν = 0.2, standard law, the authors' skin areas",
      "cartesian_nu20_standard", AUTHORS_AREAS),
     ("static_cartesian_skin_improved", "cartesian, ν = 0.2, improved law, the authors' skin areas",
@@ -107,6 +121,73 @@ VERSIONS = [  # other copies of the authors' code, switched on top of the author
 ]
 
 
+# Choices that do not move a fixed point (the dynamics) or that a linear solve cannot take.
+DYNAMIC_KEYS = {"mass", "damping_ratio", "bond_damping_ratio", "time_step", "time_step_factor",
+                "rotations", "rotational_spring_factor", "symmetrisation", "shear_clip"}
+
+
+def static_ablation():
+    """The staggered cube at its fixed point, each linear choice alone from either reading:
+    (key, label, scene, dem changes) as in STATIC."""
+    rows = []
+    for k, (label, authors, demfem, _) in enumerate(CHOICES):
+        if set(authors) & DYNAMIC_KEYS:
+            continue
+        rows.append((f"static_staggered_d{k:02d}", "demfem + " + label,
+                     "staggered_nu20_improved", authors))
+        rows.append((f"static_staggered_k{k:02d}", "authors (linear part) − " + label,
+                     "staggered_nu20_improved", merge(AUTHORS_LINEAR, demfem)))
+    # the skin choices act together (the formula is for the skin the rule marks)
+    skin = merge(merge(CHOICES[2][1], CHOICES[3][1]), CHOICES[4][1])
+    rows.append(("static_staggered_p00", "demfem + skin areas, inner end and centre skin together",
+                 "staggered_nu20_improved", skin))
+    rows.append(("static_staggered_p01", "demfem + every area choice (the four above and α gate, "
+                 "α outside the table)", "staggered_nu20_improved",
+                 merge(merge(skin, CHOICES[0][1]), CHOICES[1][1])))
+    return rows
+
+
+# Rows left out for time (the cartesian cube's runs are the slowest), named in the report: the
+# α gate and α beyond 20 bonds touch only its skin spheres (fewer than 6 bonds) and corners
+# (fewer than 4), which the skin rows change anyway; the ρV mass is mostly a uniform rescaling
+# of the mass there, which the time step follows.
+NOT_RUN = {"cartesian_nu35": (0, 1, 9)}
+
+
+def switch_back(cell, authors):
+    """Whether the explicit ablation switches this choice back from the authors' reading on this
+    cell. On the staggered cube the choices that move the fixed point are switched back in the
+    static table (the same answer in a tenth of the time), so the explicit rows keep the dynamic
+    and nonlinear ones; on the cartesian cube (four times the spheres, the slowest runs) only
+    demfem's reading is ablated, the authors' reading and its other versions beside it."""
+    if cell == "cartesian_nu35":
+        return False
+    if cell == "staggered_nu20":
+        return bool(set(authors) & DYNAMIC_KEYS)
+    return True
+
+
+# Pairs switched back together where each alone is not enough: on the random packing each of
+# the two choices that feed a neighbour's or the larger stress into a bond (the skin's donor
+# stress, the max-magnitude symmetrisation) explodes within 100 steps on its own from demfem's
+# reading, so the authors' reading is also run without both (and without both and the skin's
+# extra terms, the newer copies). The max-magnitude symmetrisation has no linearisation, so
+# each cell also runs the authors' reading without it and the clip, for a step spectrum.
+LINEAR_DYNAMICS = ("authors − max-magnitude − component clip (their linear dynamics: the step "
+                   "spectrum is defined)", {"symmetrisation": "mean", "shear_clip": "none"})
+PAIRS = {
+    "staggered_nu20": [LINEAR_DYNAMICS],
+    "cartesian_nu35": [LINEAR_DYNAMICS],
+    "random_nu20": [
+        LINEAR_DYNAMICS,
+        ("authors − skin stress − max-magnitude symmetrisation",
+         {"skin_stress": "own", "symmetrisation": "mean"}),
+        ("authors − skin stress − max-magnitude, no extra terms at the skin (newer copies)",
+         {"skin_stress": "own", "symmetrisation": "mean", "skin_extra_terms": False}),
+    ],
+}
+
+
 def merge(dem, changes):
     out = json.loads(json.dumps(dem))
     for key, value in changes.items():
@@ -130,10 +211,16 @@ def jobs_for(cell, args):
             ("kratos", "the authors' reading", {"reading": "kratos"})]
     if specimen is None and cell not in READINGS_ONLY:
         for k, (label, authors, demfem, _) in enumerate(CHOICES):
+            if k in NOT_RUN.get(cell, ()):
+                continue
             rows.append((f"d{k:02d}", "demfem + " + label, merge({"reading": "demfem"}, authors)))
-            rows.append((f"k{k:02d}", "authors − " + label, merge({"reading": "kratos"}, demfem)))
+            if switch_back(cell, authors):
+                rows.append((f"k{k:02d}", "authors − " + label,
+                             merge({"reading": "kratos"}, demfem)))
         for k, (label, changes, _) in enumerate(VERSIONS):
             rows.append((f"v{k:02d}", "authors + " + label, merge({"reading": "kratos"}, changes)))
+        for k, (label, changes) in enumerate(PAIRS.get(cell, [])):
+            rows.append((f"p{k:02d}", label, merge({"reading": "kratos"}, changes)))
     out = []
     for key, label, dem in rows:
         scene = json.loads(json.dumps(base))
@@ -151,22 +238,29 @@ def static_jobs(args):
     out = []
     directory = os.path.join(args.runs, "static")
     os.makedirs(directory, exist_ok=True)
-    for key, label, scene_name, changes in STATIC:
+    for key, label, scene_name, changes in STATIC + static_ablation():
         scene = json.load(open(os.path.join(ROOT, "scenes", "paper", scene_name + ".json")))
         scene["name"] = key
-        scene["dem"] = merge(merge(scene["dem"], {"solver": "static", "static_gain": "always",
-                                                   "spectrum": 6,
-                                                   "static_max_iterations": 3000}), changes)
+        # the spectrum where the question is whether a fixed point exists
+        main_row = "skin" not in key and key.endswith(("nu20", "nu35", "authors"))
+        # the hand check needs E to 0.1 %: the improved law's fixed point on the authors' skin
+        # stagnates at a relative residual of 1e-6 (E to ~1e-6) short of the default 1e-10
+        tolerance = {"static_tolerance": 1e-6} if "skin" in key else {}
+        scene["dem"] = merge(merge(scene["dem"], {"solver": "static",
+                                                   "static_gain": "always" if main_row else "auto",
+                                                   "spectrum": 6 if main_row else 0,
+                                                   "static_max_iterations": 3000,
+                                                   **tolerance}), changes)
         path = os.path.join(directory, key + ".json")
         json.dump(scene, open(path, "w"), indent=2)
         out.append((("static", key), label, path, os.path.join(directory, key)))
     return out
 
 
-def static_table(results):
+def static_table(results, static_rows):
     lines = ["| run | fixed point | E | ν diag | ν faces | leading eigenvalues of the lagged update "
              "| min \|1 − λ\| | gain (power iteration) |", "|---|---|---|---|---|---|---|---|"]
-    for key, label, _, _ in STATIC:
+    for key, label, _, _ in static_rows:
         s = results.get(("static", key))
         if s is None:
             continue
@@ -207,11 +301,25 @@ def pct(x):
 def multiplier(d):
     """The leading multiplier μ of the one-step operator, as text."""
     sp = d.get("step_spectrum") or []
+    if d.get("choices", {}).get("symmetrisation") == "max_magnitude":
+        # not differentiable at a symmetric stress: demfem now refuses the spectrum there
+        # (step_spectrum_reason); runs made before that wrote multipliers that mean nothing
+        return "— (max-magnitude: no linearisation)"
     if not sp:
         return "—"
     m = complex(sp[0]["re"], sp[0]["im"])
     kind = "real" if abs(m.imag) < 1e-9 * abs(m) else f"pair, {abs(cmath.phase(m)):.3g} rad/step"
-    return f"{abs(m):.5f} ({kind})"
+    if not d.get("step_spectrum_converged", True):
+        kind += ", not converged"
+    return f"{abs(m):.5f} ({kind}, about step {d.get('step_spectrum_reference_step')})"
+
+
+def measured_growth(d):
+    """The exploding run's own growth per step; None where its history is too short to show one
+    (binaries before this script's commit wrote 0 for that, never a real measurement: a run that
+    explodes grows)."""
+    g = d.get("measured_growth_per_step")
+    return None if g is None or g == 0.0 else g
 
 
 def cell_info(cell):
@@ -234,8 +342,9 @@ def row_of(cell, key, label, s):
         "nu_faces_error": d.get("nu_faces_error"), "E_interior_error": d.get("E_interior_error"),
         "nu_interior_error": d.get("nu_interior_error"),
         "multiplier": multiplier(d),
-        "predicted_growth_per_step": d.get("predicted_growth_per_step"),
-        "measured_growth_per_step": d.get("measured_growth_per_step"),
+        "predicted_growth_per_step": (None if d.get("choices", {}).get("symmetrisation") ==
+                                      "max_magnitude" else d.get("predicted_growth_per_step")),
+        "measured_growth_per_step": measured_growth(d),
         "spheres": d.get("spheres"), "coordination": d.get("coordination"),
         "components": json.dumps(d.get("components")), "wall_seconds": round(s.get("wall", 0), 1),
         "commit": s.get("demfem", {}).get("commit"),
@@ -264,6 +373,8 @@ def table(rows, cell):
             growth = f"{r['predicted_growth_per_step']:+.2e}"
             if r["measured_growth_per_step"] is not None:
                 growth += f", {r['measured_growth_per_step']:+.2e}"
+            elif r["stable"] is False:
+                growth += ", too fast to measure"
         mark = " ✓" if within_paper_accuracy(r) else ""
         lines.append(
             f"| {r['label']}{mark} | {pct(r['E_error'])} | {pct(r['nu_error'])} | "
@@ -363,7 +474,12 @@ def write(rows, args, results):
               "exists and is unique unless 1 is an eigenvalue of its linear part L; the lagged "
               "(explicit) iteration reaches it only if every |λ| < 1. The eigenvalues are Arnoldi's "
               "(complex where they come in pairs); min |1 − λ| is the distance of the nearest "
-              "computed one from 1.", ""] + static_table(results) + [""]
+              "computed one from 1.", ""] + static_table(results, STATIC) + [""]
+    lines += ["### The staggered cube at its fixed point, one choice at a time", "",
+              "The choices that move the fixed point, each switched alone from demfem's reading "
+              "and back from the authors' reading's linear part (the dynamics, rotations and the "
+              "two nonlinear choices are in the explicit table below). The paper: E +0.7 %.", ""]
+    lines += static_table(results, static_ablation()) + [""]
     skin = [results.get(("static", k)) for k in
             ("static_cartesian_skin_standard", "static_cartesian_skin_improved")]
     if all(s and not s.get("error") for s in skin):
@@ -391,6 +507,11 @@ def write(rows, args, results):
             continue
         lines += [f"## {cell.replace('_nu', ', ν = 0.')}", ""] + table(sel, cell) + [""]
         lines += verdict(sel, cell) + [""]
+        if NOT_RUN.get(cell):
+            lines += ["Not run on this cell (time): demfem + " +
+                      "; demfem + ".join(CHOICES[k][0] for k in NOT_RUN[cell]) +
+                      "; and no choice switched back from the authors' reading except the pair "
+                      "above.", ""]
     specimens = [(k, label) for k, label, _ in SPECIMENS if any(r["cell"] == k for r in rows)]
     if specimens:
         lines += ["## Other readings of the random specimen", "",

@@ -28,6 +28,7 @@ PAPER = {
 # it quotes the bond average (Section 4.3).
 PAPER_MEASURE = {"cartesian": "nu_diagonal", "staggered": "nu_bonds", "random": "nu_diagonal"}
 PACKINGS = ["cartesian", "staggered", "random"]
+KRATOS_BUDGET = 6000  # explicit steps of an authors'-reading run
 LAWS = ["standard", "improved"]
 
 
@@ -122,11 +123,12 @@ def main():
                         args, scene, name, "cells-strain",
                         {**cells, "dem": {**cells["dem"], "shear_source": "strain"}})))
                 # The authors' reading of the method (dem.reading = kratos, docs/dem.md), explicit,
-                # within a step budget: their bond dashpots damp the lowest modes weakly.
-                budget = 10000 if packing == "cartesian" else 20000
+                # within a step budget: their bond dashpots damp the lowest modes weakly, so a
+                # run is stable, exploding or bounded short of the tolerance at the budget (the
+                # budget is past the step where demfem's reading explodes on every cell).
                 jobs.append(((name, "kratos"), *variant_scene(
                     args, scene, name, "kratos",
-                    {"dem": {"reading": "kratos", "max_steps": budget}})))
+                    {"dem": {"reading": "kratos", "max_steps": KRATOS_BUDGET}})))
                 if packing == "random":  # the platens touching only the centres on their planes
                     jobs.append(((name, "cells_centres"), *variant_scene(
                         args, scene, name, "cells-centres",
@@ -306,8 +308,7 @@ def write(rows, out):
              "the shear term's source switched to the strain of the surroundings "
              "(`dem.shear_source = strain`, docs/dem.md). The last three rerun the scene under "
              "the authors' reading (`dem.reading = kratos`: their code's choices, docs/dem.md and "
-             "docs/kratos-reading.md; explicit, 20,000 steps at most, 10,000 on the cartesian "
-             "cube; *bounded* = stable but short of the unbalanced-force tolerance, the figures "
+             "docs/kratos-reading.md; explicit, " + f"{KRATOS_BUDGET:,}" + " steps at most; *bounded* = stable but short of the unbalanced-force tolerance, the figures "
              "those of the last state); reports/paper-readings.md switches each of their choices "
              "alone. The runs "
              "go two at a time with one thread each (`--jobs`); \"wall s\" is a run's own time. "

@@ -326,4 +326,7 @@ TEST(Stability, MeasuredGrowthFromTheHistory) {
   for (long s = 20; s <= 2000; s += 20)
     h.push_back({s, 1e-5 * std::exp(s > 1000 ? 0.01 * double(s - 1000) : 0.0), 0.0});
   EXPECT_NEAR(measured_growth_per_step(h, 1e-3), 0.01, 1e-12);
+  // an explosion within two checks shows no slope: not measurable, never a growth of 0
+  const std::vector<ExplicitResult::Check> short_history{{20, 1e-9, 0.0}, {40, 1e3, 0.0}};
+  EXPECT_TRUE(std::isnan(measured_growth_per_step(short_history, 0.02)));
 }
