@@ -18,12 +18,15 @@
 #include <functional>
 #include <iostream>
 
+#include "apps/cost_estimate.h"
 #include "apps/mpi_session.h"
 #include "apps/pipeline.h"
 #include "apps/sweep.h"
 #include "common/atomic_file.h"
 #include "common/errors.h"
 #include "common/h5file.h"
+#include "common/interrupt.h"
+#include "common/output_dir.h"
 #include "common/scene.h"
 #include "dem/io.h"
 
@@ -33,27 +36,44 @@ using nlohmann::json;
 
 namespace {
 
-// SIGINT / SIGTERM: the explicit DEM saves a checkpoint at the next step and the run ends with
-// exit status 5; other stages finish and the run then stops before moving its output into place.
-volatile int stop_requested = 0;
-extern "C" void request_stop(int) {
-  stop_requested = 1;
-}
-
-void install_stop_handlers() {
-  struct sigaction sa {};
-  sa.sa_handler = request_stop;
-  sigemptyset(&sa.sa_mask);
-  ::sigaction(SIGINT, &sa, nullptr);
-  ::sigaction(SIGTERM, &sa, nullptr);
-}
-
 // The output directory as one path with no trailing separator ("out/" -> "out"): the staging
 // folder and the checkpoint file are named after it.
 fs::path output_path(const std::string& out_dir) {
-  fs::path p = fs::path(out_dir).lexically_normal();
-  if (p.filename().empty()) p = p.parent_path();
-  return p;
+  return normalized_output_path(out_dir);
+}
+
+// Without --out a run goes to out/<scene name>: one directory per scene, never one that
+// collects several runs and is replaced whole by the next.
+// An explicit --out "" is refused like any other bad path, not taken as the default.
+bool out_given = false;
+std::string default_output(const std::string& out, const std::string& input) {
+  return out_given ? out : (fs::path("out") / fs::path(input).stem()).string();
+}
+
+// The checkpoint beside the output directory is replaced only if this tool wrote it.
+void check_checkpoint_target(const std::string& path) {
+  std::error_code ec;
+  if (!fs::exists(fs::symlink_status(path, ec))) return;
+  bool ours = false;
+  try {
+    ours = fs::is_regular_file(fs::symlink_status(path, ec)) &&
+           h5::File(path, h5::File::Mode::read).has_attribute("/", "scene_fingerprint");
+  } catch (const h5::Error&) {
+  }
+  if (!ours)
+    throw InputError("--out", path +
+                                  " exists and is not a demfem checkpoint; demfem never "
+                                  "replaces it: choose another --out");
+}
+
+// An existing packing file is replaced only if this tool wrote it.
+bool is_demfem_packing(const std::string& path) {
+  try {
+    h5::File f(path, h5::File::Mode::read);
+    return f.has_attribute("/", "tool") && f.read_attribute_string("/", "tool") == "demfem";
+  } catch (const h5::Error&) {
+    return false;
+  }
 }
 
 bool terminal_progress(bool quiet) {
@@ -68,7 +88,8 @@ bool terminal_progress(bool quiet) {
 // runs that died (their process is gone) are removed by the next run on the same output.
 class StagedOutput {
  public:
-  StagedOutput(const std::string& out_dir, const MpiSession& mpi) : rank_(mpi.rank()) {
+  StagedOutput(const std::string& out_dir, const MpiSession& mpi, const char* kind)
+      : rank_(mpi.rank()) {
     const fs::path final_path = output_path(out_dir);
     final_ = final_path.string();
     const fs::path parent = final_path.has_parent_path() ? final_path.parent_path() : ".";
@@ -79,6 +100,7 @@ class StagedOutput {
     fs::create_directories(parent);
     remove_stale(parent, prefix);
     fs::create_directories(staging_);
+    write_output_marker(staging_, kind);
   }
   ~StagedOutput() {
     std::error_code ec;
@@ -87,6 +109,8 @@ class StagedOutput {
   const std::string& dir() const { return staging_; }
   void commit() {
     if (rank_ != 0) return;
+    // Checked again at the last moment: the user may have put files there during the run.
+    check_output_directory(final_, {});
     if (fs::exists(final_)) {
       if (::renameat2(AT_FDCWD, staging_.c_str(), AT_FDCWD, final_.c_str(), RENAME_EXCHANGE) != 0)
         throw std::runtime_error("cannot move the result into " + final_ + ": " +
@@ -104,7 +128,11 @@ class StagedOutput {
       const std::string name = e.path().filename().string();
       if (name.rfind(prefix, 0) != 0) continue;
       const long pid = std::atol(name.c_str() + prefix.size());
-      if (pid > 0 && ::kill(pid_t(pid), 0) != 0 && errno == ESRCH) fs::remove_all(e.path(), ec);
+      // Only a folder of ours (the marker, or still empty) is removed.
+      if (pid > 0 && ::kill(pid_t(pid), 0) != 0 && errno == ESRCH &&
+          fs::is_directory(fs::symlink_status(e.path(), ec)) &&
+          (fs::is_empty(e.path(), ec) || has_output_marker(e.path().string())))
+        fs::remove_all(e.path(), ec);
     }
   }
   std::string final_, staging_;
@@ -150,6 +178,7 @@ void print_comparison(const json& c) {
 }
 
 json read_summary(const std::string& run_dir) {
+  check_run_directory(run_dir);
   const std::string path = run_dir + "/summary.json";
   std::ifstream in(path);
   if (!in) throw FileError(path + " does not exist: not a run directory");
@@ -177,6 +206,7 @@ int compare_run(const std::string& run_dir) {
 // reports/make_report.py through Debian's /usr/bin/python3 (the one with numpy and matplotlib).
 // A sweep directory (sweep.json) gets reports/sweep_report.py instead.
 int report_run(const std::string& run_dir) {
+  check_run_directory(run_dir);
   const bool sweep = fs::exists(run_dir + "/sweep.json");
   if (!sweep) read_summary(run_dir);
   const std::string script = std::string(DEMFEM_SOURCE_DIR) +
@@ -190,9 +220,14 @@ int report_run(const std::string& run_dir) {
     std::fprintf(stderr, "demfem: error: cannot run /usr/bin/python3: %s\n", std::strerror(errno));
     ::_exit(127);
   }
+  set_interruptible_child(pid);
   int status = 0;
-  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
-  }
+  bool forwarded = false;
+  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR)
+    if (stop_requested && !forwarded) forwarded = ::kill(pid, SIGTERM) == 0;
+  set_interruptible_child(0);
+  // The script writes each file atomically: a stopped report leaves every file whole.
+  if (stop_requested) throw InterruptedError("report interrupted");
   if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
     std::fprintf(stderr, "demfem: error: the report script failed (%s)\n", script.c_str());
     return exit_bad_file;
@@ -207,8 +242,11 @@ int run_scene(const std::string& scene_path, const std::string& out_dir, Stages 
   ctx.checkpoint_every = checkpoints.every;
   ctx.resume = checkpoints.resume;
   ctx.stop = &stop_requested;
+  ctx.scene = read_scene(scene_path);  // first: it refuses directories, devices, huge files
   ctx.scene_fingerprint = file_fingerprint(scene_path);
-  ctx.scene = read_scene(scene_path);
+  // Where the results go is checked before any work: a refusal costs nothing.
+  check_output_directory(out_dir, {scene_path, ctx.scene.packing.file, ctx.scene.dem.area_file});
+  if (!checkpoints.resume) check_checkpoint_target(ctx.checkpoint_path);
   ctx.mpi_rank = mpi.rank();
   ctx.mpi_size = mpi.size();
   ctx.progress = terminal_progress(quiet);
@@ -217,22 +255,36 @@ int run_scene(const std::string& scene_path, const std::string& out_dir, Stages 
   if (stages.dem && !ctx.scene.dem.enabled) stages.dem = false;
   if (stages.dem && ctx.scene.dem.area_model == "exact" && ctx.scene.dem.area_file.empty())
     stages.areas = true;
+  // Before anything is allocated: a scene too large for this machine is refused, naming its key.
+  check_cost(ctx.scene, estimate_cost(ctx.scene, stages.dem, stages.areas, stages.fem));
   const dem::Packing packing = make_packing(ctx.scene);
   dem::BondList bonds;
   if (stages.dem) bonds = bonded_packing(ctx.scene, packing);
 
   // Inputs are good: only now does anything get written.
-  if (fs::exists(out_dir) && !fs::is_directory(out_dir))
-    throw InputError("--out", out_dir + " exists and is not a directory");
-  StagedOutput staged(out_dir, mpi);
+  StagedOutput staged(out_dir, mpi, "run");
   ctx.out_dir = staged.dir();
 
   json summary;
   summary["demfem"] = provenance(ctx);
-  if (stages.packing) summary["packing"] = run_packing_stage(ctx, packing);
-  if (stages.areas) summary["areas"] = run_areas_stage(ctx, packing);
-  if (stages.dem) summary["dem"] = run_dem_stage(ctx, packing, std::move(bonds));
-  if (stages.fem) summary["fem"] = run_fem_stage(ctx, packing);
+  const auto stop_here = [&] {
+    if (stop_requested) throw InterruptedError("interrupted; nothing was moved into " + out_dir);
+  };
+  stop_here();
+  try {
+    if (stages.packing) summary["packing"] = run_packing_stage(ctx, packing);
+    stop_here();
+    if (stages.areas) summary["areas"] = run_areas_stage(ctx, packing);
+    stop_here();
+    if (stages.dem) summary["dem"] = run_dem_stage(ctx, packing, std::move(bonds));
+    stop_here();
+    if (stages.fem) summary["fem"] = run_fem_stage(ctx, packing);
+  } catch (const InterruptedError& e) {
+    // The FEM says where it stopped; the user needs to hear that the output is untouched.
+    const std::string what = e.what();
+    if (what.find(out_dir) != std::string::npos) throw;
+    throw InterruptedError(what + "; nothing was moved into " + out_dir);
+  }
   if (stages.dem && stages.fem && mpi.rank() == 0 && summary["dem"].value("stable", false)) {
     // No dem.h5 (output.fields off, or a run stopped before its ramp ended): nothing to compare,
     // and that is said, not an error.
@@ -293,9 +345,19 @@ int run_scene(const std::string& scene_path, const std::string& out_dir, Stages 
 int run_sweep(const std::string& sweep_path, const std::string& out_dir, const MpiSession& mpi) {
   if (mpi.size() > 1) throw InputError("", "sweep runs on one rank (its cases run one at a time)");
   const Sweep sweep = read_sweep(sweep_path);
-  if (fs::exists(out_dir) && !fs::is_directory(out_dir))
-    throw InputError("--out", out_dir + " exists and is not a directory");
-  StagedOutput staged(out_dir, mpi);
+  std::vector<std::string> inputs{sweep_path};
+  for (const SweepCase& c : sweep.cases)
+    for (const char* key : {"/packing/file", "/dem/area_file"}) {
+      const json::json_pointer ptr(key);
+      if (c.scene.contains(ptr) && c.scene[ptr].is_string())
+        inputs.push_back(c.scene[ptr].get<std::string>());
+    }
+  check_output_directory(out_dir, inputs);
+  for (const SweepCase& c : sweep.cases) {  // every case fits, before the first runs
+    const Scene s = parse_scene(c.scene, sweep_path);
+    check_cost(s, estimate_cost(s, s.dem.enabled, s.dem.area_model == "exact", s.fem_enabled));
+  }
+  StagedOutput staged(out_dir, mpi, "sweep");
   fs::create_directories(staged.dir() + "/cases");
   std::vector<json> rows;
   const auto sweep_start = std::chrono::steady_clock::now();
@@ -359,13 +421,15 @@ int main(int argc, char** argv) {
       "demfem: does this sphere packing, with this contact law, behave like the elastic "
       "continuum it stands for?"};
   app.require_subcommand(1);
-  std::string scene, out = "out", packing_out;
+  std::string scene, out, packing_out;
   bool quiet = false;
+  std::vector<CLI::Option*> out_options;
 
   auto* run =
       app.add_subcommand("run", "run every stage the scene enables (packing, areas, DEM, FEM)");
   run->add_option("scene", scene, "scene file (JSON)")->required();
-  run->add_option("--out", out, "output directory")->capture_default_str();
+  out_options.push_back(
+      run->add_option("--out", out, "output directory (default out/<scene name>)"));
   run->add_flag("--quiet", quiet, "no progress lines");
   CheckpointOptions checkpoints;
   run->add_option("--checkpoint-every", checkpoints.every,
@@ -375,7 +439,8 @@ int main(int argc, char** argv) {
 
   auto* dem_cmd = app.add_subcommand("dem", "run the DEM stage alone");
   dem_cmd->add_option("scene", scene, "scene file (JSON)")->required();
-  dem_cmd->add_option("--out", out, "output directory")->capture_default_str();
+  out_options.push_back(
+      dem_cmd->add_option("--out", out, "output directory (default out/<scene name>)"));
   dem_cmd->add_flag("--quiet", quiet, "no progress lines");
   dem_cmd
       ->add_option("--checkpoint-every", checkpoints.every,
@@ -385,11 +450,13 @@ int main(int argc, char** argv) {
 
   auto* fem_cmd = app.add_subcommand("fem", "run the FEM continuum reference alone");
   fem_cmd->add_option("scene", scene, "scene file (JSON)")->required();
-  fem_cmd->add_option("--out", out, "output directory")->capture_default_str();
+  out_options.push_back(
+      fem_cmd->add_option("--out", out, "output directory (default out/<scene name>)"));
 
   auto* areas = app.add_subcommand("areas", "exact power-diagram areas of the scene's packing");
   areas->add_option("scene", scene, "scene file (JSON)")->required();
-  areas->add_option("--out", out, "output directory")->capture_default_str();
+  out_options.push_back(
+      areas->add_option("--out", out, "output directory (default out/<scene name>)"));
 
   auto* pack = app.add_subcommand("packing", "generate the scene's packing into an HDF5 file");
   pack->add_option("scene", scene, "scene file (JSON)")->required();
@@ -398,7 +465,8 @@ int main(int argc, char** argv) {
   std::string sweep_file;
   auto* sweep_cmd = app.add_subcommand("sweep", "run a family of scenes (docs/sweep.md)");
   sweep_cmd->add_option("sweep", sweep_file, "sweep file (JSON)")->required();
-  sweep_cmd->add_option("--out", out, "output directory")->capture_default_str();
+  out_options.push_back(
+      sweep_cmd->add_option("--out", out, "output directory (default out/<scene name>)"));
 
   std::string run_dir;
   auto* compare_cmd =
@@ -418,30 +486,58 @@ int main(int argc, char** argv) {
     return code == 0 ? exit_ok : exit_bad_input;
   }
 
+  for (const CLI::Option* o : out_options) out_given = out_given || o->count() > 0;
   try {
     if (*run) {
       Stages st;
       st.fem_if_scene_enables = true;
-      return run_scene(scene, out, st, quiet, mpi, checkpoints);
+      return run_scene(scene, default_output(out, scene), st, quiet, mpi, checkpoints);
     }
     if (*dem_cmd)
-      return run_scene(scene, out, Stages{false, false, true, false}, quiet, mpi, checkpoints);
-    if (*fem_cmd) return run_scene(scene, out, Stages{false, false, false, true}, true, mpi);
-    if (*areas) return run_scene(scene, out, Stages{true, true, false, false}, true, mpi);
+      return run_scene(scene, default_output(out, scene), Stages{false, false, true, false}, quiet,
+                       mpi, checkpoints);
+    if (*fem_cmd)
+      return run_scene(scene, default_output(out, scene), Stages{false, false, false, true}, true,
+                       mpi);
+    if (*areas)
+      return run_scene(scene, default_output(out, scene), Stages{true, true, false, false}, true,
+                       mpi);
     if (*pack) {
       const Scene s = read_scene(scene);
+      check_output_file(packing_out, {scene, s.packing.file, s.dem.area_file}, is_demfem_packing);
       validate_run_inputs(s);
+      check_cost(s, estimate_cost(s, false, false, false));
       const dem::Packing p = make_packing(s);
-      if (mpi.rank() == 0) dem::write_packing(packing_out, p);
+      if (stop_requested)
+        throw InterruptedError("interrupted; " + packing_out + " was not written");
+      if (mpi.rank() == 0) {
+        remove_stale_temporaries(packing_out);
+        dem::write_packing(packing_out, p);
+      }
       std::printf("wrote %s: %zu spheres\n", packing_out.c_str(), p.size());
       return exit_ok;
     }
-    if (*sweep_cmd) return run_sweep(sweep_file, output_path(out).string(), mpi);
+    if (*sweep_cmd)
+      return run_sweep(sweep_file, output_path(default_output(out, sweep_file)).string(), mpi);
     if (*compare_cmd) return mpi.rank() == 0 ? compare_run(output_path(run_dir).string()) : exit_ok;
     if (*report_cmd) return mpi.rank() == 0 ? report_run(output_path(run_dir).string()) : exit_ok;
     if (*validate) {
       const Scene s = read_scene(scene);
       validate_run_inputs(s);
+      const bool areas = s.dem.enabled && s.dem.area_model == "exact" && s.dem.area_file.empty();
+      const CostEstimate cost = estimate_cost(s, s.dem.enabled, areas, s.fem_enabled);
+      const double available = available_memory_bytes();
+      std::printf(
+          "%s: estimate: %.3g spheres, %.3g bonds, %.3g neighbour-grid cells, %.3g FEM DoFs; "
+          "memory: packing %.3g GiB, DEM %.3g GiB, areas %.3g GiB, FEM %.3g GiB, peak %.3g GiB "
+          "(%.3g GiB %s)\n",
+          scene.c_str(), cost.spheres, cost.bonds, cost.grid_cells, cost.fem_dofs,
+          cost.packing_bytes / 1073741824.0, cost.dem_bytes / 1073741824.0,
+          cost.areas_bytes / 1073741824.0, cost.fem_bytes / 1073741824.0,
+          cost.peak_bytes / 1073741824.0,
+          (s.limits.memory_gib > 0 ? s.limits.memory_gib * 1073741824.0 : available) / 1073741824.0,
+          s.limits.memory_gib > 0 ? "limits.memory_gib" : "available");
+      check_cost(s, cost);
       if (s.packing.kind == "file") make_packing(s);  // the packing file must be readable too
       std::printf("%s: valid\n", scene.c_str());
       return exit_ok;

@@ -5,6 +5,7 @@
 #include <omp.h>
 #endif
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <complex>
@@ -14,8 +15,10 @@
 #include <unordered_map>
 
 #include "common/atomic_file.h"
+#include "common/content_hash.h"
 #include "common/errors.h"
 #include "common/h5file.h"
+#include "common/interrupt.h"
 #include "compare/field_comparison.h"
 #include "dem/area_models.h"
 #include "dem/bonds.h"
@@ -293,9 +296,45 @@ std::vector<SymTensor> tensors(const std::vector<double>& d) {
   return out;
 }
 
+// What a checkpoint belongs to: the scene file, the packing, the bonds, the areas and what the
+// model made of them (stiffnesses, masses, wall bonds).
+std::string model_hash(const RunContext& ctx, const dem::UcsModel& m) {
+  ContentHash h;
+  h.add(ctx.scene_fingerprint);
+  h.add(m.packing.position);
+  h.add(m.packing.radius);
+  h.add(m.bonds.i);
+  h.add(m.bonds.j);
+  h.add(m.bonds.initial_length);
+  h.add(m.area);
+  h.add(m.kn);
+  h.add(m.kt);
+  h.add(m.mass);
+  h.add(std::uint64_t(m.wall_bonds.size()));
+  for (const dem::WallBond& w : m.wall_bonds) {
+    h.add(std::uint64_t(w.sphere));
+    h.add(double(w.side));
+    h.add(w.area);
+    h.add(w.gap);
+  }
+  return h.hex();
+}
+
+// The checkpoint's own arrays, in the order they are written.
+std::string state_hash(const dem::DemState& s, long step) {
+  ContentHash h;
+  for (const auto* v : {&s.u, &s.v, &s.omega, &s.shear_displacement, &s.previous_spring}) h.add(*v);
+  h.add(s.stress);
+  h.add(std::uint64_t(step));
+  h.add(s.platen_travel);
+  return h.hex();
+}
+
 // Written to a temporary name and renamed: a kill during the write leaves the previous
 // checkpoint.
-void save_checkpoint(const RunContext& ctx, const dem::DemState& s, long step) {
+void save_checkpoint(const RunContext& ctx, const std::string& model, const dem::DemState& s,
+                     long step) {
+  const ForcedExitHoldOff whole_checkpoint;
   const std::string tmp = ctx.checkpoint_path + ".tmp";
   {
     h5::File f(tmp, h5::File::Mode::create_truncate);
@@ -311,6 +350,8 @@ void save_checkpoint(const RunContext& ctx, const dem::DemState& s, long step) {
     f.write_attribute("/", "step", std::vector<double>{double(step)});
     f.write_attribute("/", "platen_travel", std::vector<double>{s.platen_travel});
     f.write_attribute("/", "scene_fingerprint", ctx.scene_fingerprint);
+    f.write_attribute("/", "model_hash", model);
+    f.write_attribute("/", "state_hash", state_hash(s, step));
   }
   std::filesystem::rename(tmp, ctx.checkpoint_path);
 }
@@ -322,6 +363,12 @@ dem::DemState load_checkpoint(const RunContext& ctx, const dem::UcsModel& model,
   h5::File f(path, h5::File::Mode::read);
   if (f.read_attribute_string("/", "scene_fingerprint") != ctx.scene_fingerprint)
     throw FileError(path + ": the checkpoint belongs to another scene file");
+  if (!f.has_attribute("/", "model_hash") || !f.has_attribute("/", "state_hash"))
+    throw FileError(path + ": the checkpoint has no content hashes (written by an older demfem)");
+  if (f.read_attribute_string("/", "model_hash") != model_hash(ctx, model))
+    throw FileError(path +
+                    ": the checkpoint belongs to another model (the packing, bonds or areas "
+                    "changed since it was written)");
   dem::DemState s = dem::initial_state(model);
   auto vec = [&](const char* name, std::vector<Vec3>& v) {
     std::vector<Vec3> r = unflatten_vectors(f.read_doubles(std::string("/") + name));
@@ -338,11 +385,28 @@ dem::DemState load_checkpoint(const RunContext& ctx, const dem::UcsModel& model,
   std::vector<SymTensor> stress = tensors(f.read_doubles("/stress"));
   if (stress.size() != s.stress.size()) throw FileError(path + ": /stress has the wrong size");
   s.stress = std::move(stress);
-  step = long(f.read_attribute_doubles("/", "step").at(0));
+  const double stored_step = f.read_attribute_doubles("/", "step").at(0);
+  if (!(stored_step >= 0 && stored_step <= double(ctx.scene.dem.max_steps)) ||
+      stored_step != std::floor(stored_step))
+    throw FileError(path + ": step " + std::to_string(stored_step) +
+                    " is not a step of this run (0.." + std::to_string(ctx.scene.dem.max_steps) +
+                    ")");
+  step = long(stored_step);
   if (f.has_attribute("/", "platen_travel"))
     s.platen_travel = f.read_attribute_doubles("/", "platen_travel").at(0);
   else if (!model.wall_bonds.empty())
     throw FileError(path + ": the checkpoint has no platen_travel (written before wall bonds)");
+  if (f.read_attribute_string("/", "state_hash") != state_hash(s, step))
+    throw FileError(path +
+                    ": the checkpoint's arrays or step do not match its content hash "
+                    "(altered or damaged)");
+  const auto finite = [](const std::vector<Vec3>& v) {
+    return std::all_of(v.begin(), v.end(), [](const Vec3& x) {
+      return std::isfinite(x.x) && std::isfinite(x.y) && std::isfinite(x.z);
+    });
+  };
+  if (!finite(s.u) || !finite(s.v) || !finite(s.omega) || !std::isfinite(s.platen_travel))
+    throw FileError(path + ": the checkpoint holds non-finite values");
   return s;
 }
 
@@ -590,7 +654,10 @@ std::string solve_explicit(const RunContext& ctx, const dem::UcsModel& model, de
   if (ctx.mpi_rank == 0) {
     hooks.interval = ctx.checkpoint_every;
     hooks.stop = ctx.stop;
-    hooks.save = [&](const dem::DemState& st, long step) { save_checkpoint(ctx, st, step); };
+    const std::string model_id = model_hash(ctx, model);
+    hooks.save = [&ctx, model_id](const dem::DemState& st, long step) {
+      save_checkpoint(ctx, model_id, st, step);
+    };
     if (ctx.resume) {
       resumed = load_checkpoint(ctx, model, hooks.resume_step);
       hooks.resume_state = &resumed;
@@ -693,9 +760,10 @@ json run_dem_stage(const RunContext& ctx, const dem::Packing& packing, dem::Bond
 json run_fem_stage(const RunContext& ctx, const dem::Packing& packing) {
 #ifdef DEMFEM_HAVE_FEM
   const Scene& s = ctx.scene;
-  const fem::FemParameters params =
+  fem::FemParameters params =
       fem::fem_parameters_from_json(s.fem, s.specimen.size, s.material.E, s.material.nu,
                                     s.load.strain, s.load.platens == "bonded");
+  params.stop = ctx.stop;
   const fem::FemResult r = fem::solve_ucs(params, centres_of(packing), ctx.out_dir);
   json j;
   j["E_macro"] = finite_or_null(r.E_macro);

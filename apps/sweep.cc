@@ -11,6 +11,7 @@
 #include "common/atomic_file.h"
 #include "common/errors.h"
 #include "common/scene.h"
+#include "common/strict_json.h"
 
 namespace demfem {
 namespace {
@@ -23,18 +24,7 @@ using ordered = nlohmann::ordered_json;
 
 template <class Json = json>
 Json read_json_file(const std::string& path, const char* what) {
-  std::ifstream in(path);
-  if (!in) throw FileError(path + ": cannot open " + what);
-  std::stringstream text;
-  text << in.rdbuf();
-  try {
-    return Json::parse(text.str());
-  } catch (const typename Json::parse_error& e) {
-    std::string message = e.what();
-    for (char& ch : message)
-      if (ch == '\n') ch = ' ';
-    throw InputError("", path + ": malformed JSON: " + message);
-  }
+  return read_json_file_strictly<Json>(path, what);
 }
 
 // Sets scene["dem"]["time_step_factor"] from "dem.time_step_factor".

@@ -24,6 +24,9 @@ class AtomicPath {
   bool committed_ = false;
 };
 
+// Removes the temporary files of `final_path` ("FINAL.tmp.PID") left by processes that died.
+void remove_stale_temporaries(const std::string& final_path);
+
 // Writes `text` to `path` atomically.
 void write_file_atomically(const std::string& path, const std::string& text);
 

@@ -6,6 +6,8 @@
 
 #include "common/errors.h"
 #include "common/json_reader.h"
+#include "common/numeric_range.h"
+#include "common/strict_json.h"
 
 namespace demfem {
 
@@ -93,21 +95,7 @@ nlohmann::json law_choices(const Scene::Dem& d) {
 }
 
 Scene read_scene(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw FileError(path + ": cannot open scene file");
-  std::stringstream text;
-  text << in.rdbuf();
-  nlohmann::json json;
-  try {
-    json = nlohmann::json::parse(text.str());
-  } catch (const nlohmann::json::parse_error& e) {
-    // e.what() carries the byte offset; keep it on one line.
-    std::string what = e.what();
-    for (char& c : what)
-      if (c == '\n') c = ' ';
-    throw InputError("", path + ": malformed JSON: " + what);
-  }
-  return parse_scene(json, path);
+  return parse_scene(read_json_file_strictly(path, "scene file"), path);
 }
 
 Scene parse_scene(const nlohmann::json& json, const std::string& source_path) {
@@ -115,6 +103,9 @@ Scene parse_scene(const nlohmann::json& json, const std::string& source_path) {
   s.source_path = source_path;
   s.json = json;
   JsonReader root(json, "");
+  // Unknown top-level keys first: a misspelt section must not read as a missing one.
+  JsonReader(json, "").finish({"name", "description", "specimen", "packing", "material", "dem",
+                               "load", "measure", "fem", "output", "limits"});
   s.name = root.text("name", std::filesystem::path(source_path).stem().string());
   root.text("description", "");
 
@@ -128,6 +119,9 @@ Scene parse_scene(const nlohmann::json& json, const std::string& source_path) {
     for (int k = 0; k < 3; ++k) {
       JsonReader::require(size[k] > 0, r.key_path("size"),
                           "every side must be > 0, got " + format_value(size[k]));
+      // Volumes (side^3), areas and stresses must stay normal doubles: no denormal or huge box.
+      JsonReader::require(size[k] >= 1e-100 && size[k] <= 1e100, r.key_path("size"),
+                          "every side must lie in [1e-100, 1e100] m, got " + format_value(size[k]));
       s.specimen.size[k] = size[k];
     }
     r.finish();
@@ -371,7 +365,16 @@ Scene parse_scene(const nlohmann::json& json, const std::string& source_path) {
     s.output.fields = r.boolean("fields", true);
     r.finish();
   }
+  {
+    JsonReader r = root.child("limits");
+    s.limits.memory_gib = r.number("memory_gib", 0.0);
+    JsonReader::require(s.limits.memory_gib >= 0 && s.limits.memory_gib < 1e9,
+                        r.key_path("memory_gib"),
+                        "must lie in [0, 1e9) GiB, got " + format_value(s.limits.memory_gib));
+    r.finish();
+  }
   root.finish();
+  check_numeric_range(s);
   return s;
 }
 

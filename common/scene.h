@@ -99,6 +99,10 @@ struct Scene {
   struct Output {
     bool fields = true;  // HDF5 + XDMF fields
   } output;
+
+  struct Limits {
+    double memory_gib = 0;  // refuse a scene whose estimate exceeds it (0: available memory)
+  } limits;
 };
 
 // The value each choice of the law takes under a reading (docs/dem.md, "Readings"), as the

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 
 namespace demfem::dem {
@@ -19,11 +20,24 @@ BondList find_bonds(const Packing& packing, double gap_tolerance) {
       lo[k] = std::min(lo[k], p[k]);
       hi[k] = std::max(hi[k], p[k]);
     }
+  // Cells of side `cell` >= reach. Tiny radii or huge boxes would ask for more cells than
+  // memory holds (or than an int counts): the side then grows until the grid has at most about
+  // eight cells a sphere. A larger cell only tests more pairs; the bonds (sorted below) are the
+  // same.
+  const double max_cells = 8.0 * double(n) + 4096.0;
+  auto cells_along = [&](double side, int k) {
+    const double c = std::floor((hi[k] - lo[k]) / side) + 1;
+    return std::isfinite(c) ? std::max(1.0, std::min(c, double(1 << 10))) : 1.0;
+  };
+  double cell = std::isfinite(reach) && reach > 0 ? reach : std::numeric_limits<double>::max();
+  while (cells_along(cell, 0) * cells_along(cell, 1) * cells_along(cell, 2) > max_cells &&
+         cell < std::numeric_limits<double>::max() / 2)
+    cell *= 2;
   int cells[3];
-  for (int k = 0; k < 3; ++k)
-    cells[k] = std::max(1, std::min(1 << 10, int(std::floor((hi[k] - lo[k]) / reach)) + 1));
+  for (int k = 0; k < 3; ++k) cells[k] = int(cells_along(cell, k));
   auto cell_of = [&](const Vec3& p, int k) {
-    return std::min(cells[k] - 1, int((p[k] - lo[k]) / reach));
+    const double c = std::floor((p[k] - lo[k]) / cell);
+    return c >= cells[k] - 1 ? cells[k] - 1 : c > 0 ? int(c) : 0;
   };
   // Counting sort of spheres into cells (no per-cell vectors).
   const std::size_t cell_count = std::size_t(cells[0]) * cells[1] * cells[2];

@@ -37,10 +37,23 @@ void write_packing(const std::string& path, const Packing& packing) {
         "/", "box",
         std::vector<double>{packing.box.size.x, packing.box.size.y, packing.box.size.z});
     f.write_attribute("/", "kind", packing.kind);
+    // Marks the file as this tool's: `demfem packing --out` replaces no other file.
+    f.write_attribute("/", "tool", std::string("demfem"));
+    f.write_attribute("/", "format", std::vector<double>{1});
     f.write_attribute("/", "seed", std::vector<double>{double(packing.seed)});
   }
   target.commit();
 }
+
+namespace {
+// Enough digits to tell a value just outside the box from the box side (float32 coordinates).
+std::string exact(double v) {
+  std::ostringstream s;
+  s.precision(17);
+  s << v;
+  return s.str();
+}
+}  // namespace
 
 Packing read_packing(const std::string& path) {
   Packing p;
@@ -52,6 +65,9 @@ Packing read_packing(const std::string& path) {
     for (int k = 0; k < 3; ++k)
       if (!(box[k] > 0) || !std::isfinite(box[k]))
         throw FileError(path + ": box side " + std::to_string(k) + " must be > 0");
+      else if (!(box[k] >= 1e-100 && box[k] <= 1e100))  // volumes must stay normal doubles
+        throw FileError(path + ": box side " + std::to_string(k) + " is " + exact(box[k]) +
+                        ": must lie in [1e-100, 1e100] m");
     const auto shape = f.shape("/spheres/position");
     if (shape.size() != 2 || shape[1] != 3)
       throw FileError(path + ": /spheres/position must have shape (N, 3)");
@@ -78,15 +94,23 @@ Packing read_packing(const std::string& path) {
     const Vec3 x = p.position[s];
     if (!std::isfinite(x.x) || !std::isfinite(x.y) || !std::isfinite(x.z))
       throw FileError(path + ": sphere " + std::to_string(s) + " has a non-finite position");
+    const double box_max = std::max({p.box.size.x, p.box.size.y, p.box.size.z});
     if (!(p.radius[s] > 0) || !std::isfinite(p.radius[s]))
-      throw FileError(path + ": sphere " + std::to_string(s) + " has radius " +
-                      std::to_string(p.radius[s]) + " (must be > 0)");
-    const double slack = 1e-9 * std::max({p.box.size.x, p.box.size.y, p.box.size.z});
+      throw FileError(path + ": sphere " + std::to_string(s) + " has radius " + exact(p.radius[s]) +
+                      " (must be > 0)");
+    if (p.radius[s] > box_max)
+      throw FileError(path + ": sphere " + std::to_string(s) + " has radius " + exact(p.radius[s]) +
+                      ", larger than the box (" + exact(box_max) + ")");
+    if (p.radius[s] < 1e-12 * box_max)
+      throw FileError(path + ": sphere " + std::to_string(s) + " has radius " + exact(p.radius[s]) +
+                      ", below 1e-12 of the box (" + exact(box_max) + ")");
+    const double slack = 1e-9 * box_max;
     for (int k = 0; k < 3; ++k)
       if (x[k] < -slack || x[k] > p.box.size[k] + slack) {
         std::ostringstream msg;
-        msg << path << ": sphere " << s << " centre (" << x.x << ", " << x.y << ", " << x.z
-            << ") lies outside the box";
+        msg << path << ": sphere " << s << " centre (" << exact(x.x) << ", " << exact(x.y) << ", "
+            << exact(x.z) << ") lies outside the box (" << exact(p.box.size.x) << ", "
+            << exact(p.box.size.y) << ", " << exact(p.box.size.z) << ")";
         throw FileError(msg.str());
       }
   }

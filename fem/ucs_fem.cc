@@ -42,6 +42,7 @@
 #include "common/atomic_file.h"
 #include "common/errors.h"
 #include "common/h5file.h"
+#include "fem/stop_control.h"
 #include "fem/ucs_fem.h"
 #include "fem/ucs_gmg.h"
 
@@ -259,6 +260,7 @@ void UcsProblem::setup_system() {
     settings.mu = mu_;
     settings.tolerance = p_.solver_tolerance;
     settings.max_iterations = p_.solver_max_iterations;
+    settings.stop = p_.stop;
     // The Dirichlet DoFs of the constraints above (the correction problem's are homogeneous).
     const std::array<bool, dim> platen = {p_.bonded_platens, p_.bonded_platens, true};
     settings.boundaries.push_back({z_hi, platen});
@@ -415,8 +417,8 @@ void UcsProblem::solve() {
   result_.amg_setup_seconds += now() - amg_start;
 
   const double rhs_norm = rhs_.l2_norm();
-  SolverControl control(static_cast<unsigned int>(p_.solver_max_iterations),
-                        p_.solver_tolerance * rhs_norm, false, false);
+  StoppableControl control(static_cast<unsigned int>(p_.solver_max_iterations),
+                           p_.solver_tolerance * rhs_norm, p_.stop, comm_);
   SolverCG<TrilinosWrappers::MPI::Vector> cg(control);
   solution_ = 0;
   try {
@@ -612,6 +614,7 @@ FemResult UcsProblem::run(const std::string& output_dir) {
   std::vector<std::array<double, 9>> previous_stress;
   for (int cycle = 0;; ++cycle) {
     const double cycle_start = now();
+    throw_if_stopped(p_.stop, comm_, "between refinement cycles");
     if (cycle > 0) {
       PhaseTimer timer(comm_, result_.setup_seconds);
       refine_mesh();
@@ -675,6 +678,7 @@ FemResult UcsProblem::run(const std::string& output_dir) {
     previous_u = result_.displacement;
     previous_stress = result_.stress;
   }
+  throw_if_stopped(p_.stop, comm_, "before writing its fields");
   if (!output_dir.empty()) write_output(output_dir);
   MPI_Barrier(comm_);
   result_.wall_seconds = now() - start;

@@ -40,6 +40,9 @@ struct FemParameters {
   // multigrid, CG + V-cycle (uniform meshes whose Dirichlet conditions are whole faces: bonded
   // platens without adaptivity, or the octant). "auto": gmg where it applies, else amg.
   std::string solver = "auto";
+  // Raised by a SIGINT/SIGTERM handler (null: never): the solve ends with
+  // demfem::InterruptedError between CG iterations and between refinement cycles.
+  const volatile int* stop = nullptr;
 };
 
 struct ConvergenceRow {

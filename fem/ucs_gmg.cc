@@ -32,6 +32,7 @@
 #include <sstream>
 
 #include "common/errors.h"
+#include "fem/stop_control.h"
 
 namespace demfem::fem::gmg {
 namespace {
@@ -302,8 +303,8 @@ class MultigridSolver final : public Solver {
     const double rhs_norm = rhs_.l2_norm();
     LinearAlgebra::distributed::Vector<double> du;
     system_.initialize_dof_vector(du);
-    SolverControl control(static_cast<unsigned int>(s_.max_iterations), s_.tolerance * rhs_norm,
-                          false, false);
+    StoppableControl control(static_cast<unsigned int>(s_.max_iterations), s_.tolerance * rhs_norm,
+                             s_.stop, s_.comm);
     SolverCG<LinearAlgebra::distributed::Vector<double>> cg(control);
     try {
       if (rhs_norm > 0) cg.solve(system_, du, rhs_, preconditioner);

@@ -33,6 +33,7 @@ struct Settings {
   std::vector<ZeroBoundary> boundaries;  // must be the Dirichlet DoFs of the given constraints
   double tolerance = 1e-12;              // relative to the norm of the right-hand side
   int max_iterations = 2000;
+  const volatile int* stop = nullptr;  // see FemParameters::stop
 };
 
 struct SolveReport {

@@ -46,3 +46,24 @@ add_test(NAME app.interrupt_and_resume_bitwise
          COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_resume.py ${DEMFEM_EXE}
                  ${CMAKE_CURRENT_SOURCE_DIR}/kill_staggered.json)
 set_tests_properties(app.interrupt_and_resume_bitwise PROPERTIES TIMEOUT 300)
+add_test(NAME app.output_never_destroys_user_files
+         COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_output_safety.py ${DEMFEM_EXE}
+                 ${CMAKE_CURRENT_SOURCE_DIR}/small_staggered.json)
+add_test(NAME app.kill_beside_user_files
+         COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_kill_user_files.py ${DEMFEM_EXE}
+                 ${CMAKE_CURRENT_SOURCE_DIR}/kill_staggered.json)
+set_tests_properties(app.output_never_destroys_user_files app.kill_beside_user_files
+                     PROPERTIES TIMEOUT 300)
+add_test(NAME app.checkpoint_tamper_refused
+         COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_checkpoint_tamper.py ${DEMFEM_EXE}
+                 ${CMAKE_CURRENT_SOURCE_DIR}/kill_staggered.json)
+set_tests_properties(app.checkpoint_tamper_refused PROPERTIES TIMEOUT 300)
+add_test(NAME app.hostile_input_classes
+         COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_hostile_input.py ${DEMFEM_EXE})
+set_tests_properties(app.hostile_input_classes PROPERTIES TIMEOUT 300)
+if(TARGET demfem_fem AND TARGET demfem_power)
+  add_test(NAME app.interrupt_every_stage
+           COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_interrupt_stages.py ${DEMFEM_EXE}
+                   ${CMAKE_CURRENT_SOURCE_DIR}/small_staggered.json)
+  set_tests_properties(app.interrupt_every_stage PROPERTIES TIMEOUT 300)
+endif()

@@ -15,7 +15,7 @@ import time
 exe, scene = sys.argv[1:3]
 random.seed(20261213)
 failures = 0
-EXPECTED = {"packing.h5", "dem.h5", "dem.xdmf", "dem_bonds.xdmf", "summary.json"}
+EXPECTED = {".demfem-output", "packing.h5", "dem.h5", "dem.xdmf", "dem_bonds.xdmf", "summary.json"}
 
 
 def complete(out):
