@@ -100,11 +100,15 @@ class StagedOutput {
     fs::create_directories(parent);
     remove_stale(parent, prefix);
     fs::create_directories(staging_);
+    push_interrupt_cleanup(staging_);
     write_output_marker(staging_, kind);
   }
   ~StagedOutput() {
     std::error_code ec;
-    if (rank_ == 0) fs::remove_all(staging_, ec);
+    if (rank_ == 0) {
+      pop_interrupt_cleanup();
+      fs::remove_all(staging_, ec);
+    }
   }
   const std::string& dir() const { return staging_; }
   void commit() {
@@ -416,7 +420,7 @@ int run_sweep(const std::string& sweep_path, const std::string& out_dir, const M
 
 int main(int argc, char** argv) {
   MpiSession mpi(argc, argv);
-  install_stop_handlers();
+  install_stop_handlers();  // after MPI_Init, so that no MPI layer replaces the handlers
   CLI::App app{
       "demfem: does this sphere packing, with this contact law, behave like the elastic "
       "continuum it stands for?"};

@@ -7,7 +7,10 @@
 #include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
+#include <mutex>
 #include <thread>
+#include <vector>
 
 #include "common/errors.h"
 
@@ -19,6 +22,8 @@ namespace {
 
 std::atomic<int> hold_offs{0};
 std::atomic<pid_t> child{0};
+std::mutex cleanup_mutex;
+std::vector<std::string> cleanup_dirs;
 
 extern "C" void request_stop(int) {
   stop_requested = 1;
@@ -37,6 +42,11 @@ void watch(double grace_seconds) {
   const auto deadline = clock::now() + std::chrono::duration<double>(grace_seconds);
   while (clock::now() < deadline || hold_offs.load() > 0) std::this_thread::sleep_for(poll);
   if (const pid_t c = child.load(); c > 0) ::kill(c, SIGTERM);
+  {
+    const std::lock_guard<std::mutex> lock(cleanup_mutex);
+    std::error_code ec;
+    for (const std::string& dir : cleanup_dirs) std::filesystem::remove_all(dir, ec);
+  }
   static const char message[] =
       "demfem: interrupted (the stage did not stop by itself in time); nothing was moved into "
       "the output\n";
@@ -65,6 +75,16 @@ ForcedExitHoldOff::~ForcedExitHoldOff() {
 
 void set_interruptible_child(pid_t pid) {
   child = pid;
+}
+
+void push_interrupt_cleanup(const std::string& staging_dir) {
+  const std::lock_guard<std::mutex> lock(cleanup_mutex);
+  cleanup_dirs.push_back(staging_dir);
+}
+
+void pop_interrupt_cleanup() {
+  const std::lock_guard<std::mutex> lock(cleanup_mutex);
+  if (!cleanup_dirs.empty()) cleanup_dirs.pop_back();
 }
 
 }  // namespace demfem

@@ -10,6 +10,8 @@
 
 #include <sys/types.h>
 
+#include <string>
+
 namespace demfem {
 
 extern volatile int stop_requested;
@@ -28,5 +30,10 @@ class ForcedExitHoldOff {
 
 // A child process the watchdog sends SIGTERM before a forced exit (0: none).
 void set_interruptible_child(pid_t pid);
+
+// Staging folders the watchdog removes before a forced exit, innermost last (a sweep's case
+// inside the sweep's folder).
+void push_interrupt_cleanup(const std::string& staging_dir);
+void pop_interrupt_cleanup();
 
 }  // namespace demfem

@@ -31,13 +31,26 @@ def tree_digest(path):
     return h.hexdigest()
 
 
+def handlers_installed(pid):
+    """Whether the process catches SIGINT and SIGTERM yet (it starts MPI first)."""
+    try:
+        for line in open(f"/proc/{pid}/status"):
+            if line.startswith("SigCgt:"):
+                mask = int(line.split()[1], 16)
+                return all(mask >> (s - 1) & 1 for s in (signal.SIGINT, signal.SIGTERM))
+    except OSError:
+        pass
+    return False
+
+
 def interrupt(label, args, target, sig=signal.SIGTERM, started=None):
     global failures
     before = tree_digest(target)
     p = subprocess.Popen([exe] + args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                          text=True)
     t0 = time.time()
-    while started is not None and not started() and p.poll() is None and time.time() - t0 < 60:
+    while (not handlers_installed(p.pid) or (started is not None and not started(p.pid))) and \
+            p.poll() is None and time.time() - t0 < 120:
         time.sleep(0.02)
     time.sleep(WAIT)
     sent = time.time()
@@ -71,7 +84,8 @@ def scene_file(tmp, name, changes):
 
 
 def staging_exists(tmp):
-    return lambda: any(".staging-" in n for n in os.listdir(tmp))
+    """The process's own staging folder exists: its stages have begun."""
+    return lambda pid: any(n.endswith(f".staging-{pid}") for n in os.listdir(tmp))
 
 
 with tempfile.TemporaryDirectory() as tmp:
