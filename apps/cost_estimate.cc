@@ -107,11 +107,9 @@ CostEstimate estimate_cost(const Scene& s, bool dem, bool areas, bool fem) {
       nodes *= n * std::pow(2.0, p.initial_refinement) * p.degree + 1;
     }
     e.fem_dofs = 3 * nodes;
+    // The first solve's mesh. Adaptive refinement grows it only while the solution changes and
+    // stops before fem.max_dofs: that cap bounds it, and a cap is no estimate of a run's size.
     e.fem_key = "fem.initial_refinement";
-    if (p.bonded_platens && p.adaptive && double(p.max_dofs) > e.fem_dofs) {
-      e.fem_dofs = double(p.max_dofs);  // adaptivity may refine up to it
-      e.fem_key = "fem.max_dofs";
-    }
     e.fem_bytes = fem_bytes_per_dof(p.degree, fem::resolved_solver(p)) * e.fem_dofs;
   }
 #else

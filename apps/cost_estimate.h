@@ -17,7 +17,7 @@ struct CostEstimate {
   double packing_bytes = 0, dem_bytes = 0, areas_bytes = 0, fem_bytes = 0;
   double peak_bytes = 0;
   std::string sphere_key;  // the scene key that sets the sphere count ("packing.diameter", ...)
-  std::string fem_key;     // the one that sets the FEM size ("fem.initial_refinement", ...)
+  std::string fem_key;     // the one that sets the FEM size ("fem.initial_refinement")
 };
 
 // `areas`: whether the run builds the power diagram; `fem`: whether it runs the FEM stage.
