@@ -8,7 +8,9 @@
 
 #include <cerrno>
 #include <chrono>
+#include <cmath>
 #include <cstring>
+#include <optional>
 
 #include <CLI/CLI.hpp>
 #include <cstdio>
@@ -18,14 +20,17 @@
 #include <functional>
 #include <iostream>
 
+#include "apps/foreign_compare.h"
 #include "apps/mpi_session.h"
 #include "apps/pipeline.h"
 #include "apps/sweep.h"
+#include "apps/verdict.h"
 #include "common/atomic_file.h"
 #include "common/errors.h"
 #include "common/h5file.h"
 #include "common/scene.h"
 #include "dem/io.h"
+#include "dem/packing_import.h"
 
 namespace fs = std::filesystem;
 using namespace demfem;
@@ -160,17 +165,55 @@ json read_summary(const std::string& run_dir) {
   return summary;
 }
 
-// `demfem compare RUN_DIR`: the comparison stage on a finished run; adds `compare` to its
-// summary.json (compare.h5 first, then the summary, each atomically).
-int compare_run(const std::string& run_dir) {
+void print_verdict(const json& v) {
+  std::string failed;
+  for (const auto& f : v["failed"]) failed += (failed.empty() ? "" : ", ") + f.get<std::string>();
+  std::printf("verdict: %s (%ld figure(s) judged%s%s)\n", v["pass"].get<bool>() ? "PASS" : "FAIL",
+              v["judged"].get<long>(), failed.empty() ? "" : "; failed: ", failed.c_str());
+}
+
+// --fail-on-verdict: exit status 6 when the verdict fails (the outputs are written first).
+int verdict_status(const json& summary, bool fail_on_verdict) {
+  if (!fail_on_verdict || !summary.contains("verdict")) return exit_ok;
+  return summary["verdict"]["pass"].get<bool>() ? exit_ok : exit_verdict_failed;
+}
+
+// `demfem compare RUN_DIR`: the comparison stage on a finished run; adds `compare` and the
+// verdict to its summary.json (compare.h5 first, then the summary, each atomically).
+int compare_run(const std::string& run_dir, bool fail_on_verdict) {
   json summary = read_summary(run_dir);
   const json& prov = summary["demfem"];
   const Scene scene = parse_scene(prov["scene"], prov.value("scene_file", run_dir));
   summary["compare"] = run_compare_stage(run_dir, scene, summary);
+  summary["verdict"] = make_verdict(scene, summary);
   write_file_atomically(run_dir + "/summary.json", summary.dump(2) + "\n");
   print_comparison(summary["compare"]);
+  print_verdict(summary["verdict"]);
   std::printf("wrote %s/compare.h5, compare.xdmf and summary.json\n", run_dir.c_str());
-  return exit_ok;
+  return verdict_status(summary, fail_on_verdict);
+}
+
+// `demfem compare --dem FILE --scene SCENE --out DIR`: another code's result through the FEM,
+// the comparison and the verdict (apps/foreign_compare.h), staged like a run: a refused result
+// leaves nothing behind.
+int compare_foreign(const std::string& result, const std::string& scene_path,
+                    const std::string& out_dir, const MpiSession& mpi, bool fail_on_verdict) {
+  if (scene_path.empty()) throw InputError("--scene", "--dem needs the scene it was run on");
+  if (mpi.size() > 1) throw InputError("", "compare --dem runs on one rank");
+  RunContext ctx;
+  ctx.scene = read_scene(scene_path);
+  if (fs::exists(out_dir) && !fs::is_directory(out_dir))
+    throw InputError("--out", out_dir + " exists and is not a directory");
+  StagedOutput staged(out_dir, mpi);
+  ctx.out_dir = staged.dir();
+  json summary = compare_foreign_result(ctx, result);
+  summary["verdict"] = make_verdict(ctx.scene, summary);
+  write_summary(ctx, summary);
+  staged.commit();
+  print_comparison(summary["compare"]);
+  print_verdict(summary["verdict"]);
+  std::printf("wrote %s/summary.json\n", out_dir.c_str());
+  return verdict_status(summary, fail_on_verdict);
 }
 
 // `demfem report RUN_DIR`: report.md + report.html with matplotlib figures, written by
@@ -200,8 +243,27 @@ int report_run(const std::string& run_dir) {
   return exit_ok;
 }
 
+// One line on stderr when packing.rattlers = remove dropped spheres (the list is in
+// summary.json).
+void warn_about_rattlers(const json& r) {
+  if (r.is_null() || r["removed"].get<std::size_t>() == 0) return;
+  std::string list;
+  const auto& spheres = r["spheres"];
+  for (std::size_t k = 0; k < spheres.size() && k < 8; ++k)
+    list += (k ? ", " : "") + std::to_string(spheres[k].get<std::size_t>());
+  if (spheres.size() > 8) list += ", ...";
+  std::fprintf(stderr,
+               "demfem: warning: removed %zu rattler(s) (%zu without a bond, %zu in pieces that "
+               "miss a platen; %.3g %% of the sphere volume): sphere(s) %s of the packing as "
+               "read\n",
+               r["removed"].get<std::size_t>(), r["unbonded"].get<std::size_t>(),
+               r["detached"].get<std::size_t>(), 100 * r["volume_fraction"].get<double>(),
+               list.c_str());
+}
+
 int run_scene(const std::string& scene_path, const std::string& out_dir, Stages stages, bool quiet,
-              const MpiSession& mpi, CheckpointOptions checkpoints = {}, bool print_result = true) {
+              const MpiSession& mpi, CheckpointOptions checkpoints = {}, bool print_result = true,
+              bool fail_on_verdict = false) {
   RunContext ctx;
   ctx.checkpoint_path = output_path(out_dir).string() + ".checkpoint.h5";
   ctx.checkpoint_every = checkpoints.every;
@@ -212,14 +274,21 @@ int run_scene(const std::string& scene_path, const std::string& out_dir, Stages 
   ctx.mpi_rank = mpi.rank();
   ctx.mpi_size = mpi.size();
   ctx.progress = terminal_progress(quiet);
-  validate_run_inputs(ctx.scene);
+  // A scene that takes its size from the packing file is checked once the file is read.
+  if (!ctx.scene.specimen.size_from_packing) validate_run_inputs(ctx.scene);
   if (stages.fem_if_scene_enables) stages.fem = ctx.scene.fem_enabled;
   if (stages.dem && !ctx.scene.dem.enabled) stages.dem = false;
   if (stages.dem && ctx.scene.dem.area_model == "exact" && ctx.scene.dem.area_file.empty())
     stages.areas = true;
-  const dem::Packing packing = make_packing(ctx.scene);
+  json packing_source, rattlers;
+  dem::Packing packing = make_packing(ctx.scene, &packing_source);
+  if (ctx.scene.specimen.size_from_packing) {
+    apply_packing_box(ctx.scene, packing);
+    validate_run_inputs(ctx.scene);
+  }
   dem::BondList bonds;
-  if (stages.dem) bonds = bonded_packing(ctx.scene, packing);
+  if (stages.dem) bonds = bonded_packing(ctx.scene, packing, &rattlers);
+  if (mpi.rank() == 0) warn_about_rattlers(rattlers);
 
   // Inputs are good: only now does anything get written.
   if (fs::exists(out_dir) && !fs::is_directory(out_dir))
@@ -230,6 +299,8 @@ int run_scene(const std::string& scene_path, const std::string& out_dir, Stages 
   json summary;
   summary["demfem"] = provenance(ctx);
   if (stages.packing) summary["packing"] = run_packing_stage(ctx, packing);
+  if (!packing_source.is_null()) summary["packing"]["source"] = packing_source;
+  if (!rattlers.is_null()) summary["packing"]["rattlers"] = rattlers;
   if (stages.areas) summary["areas"] = run_areas_stage(ctx, packing);
   if (stages.dem) summary["dem"] = run_dem_stage(ctx, packing, std::move(bonds));
   if (stages.fem) summary["fem"] = run_fem_stage(ctx, packing);
@@ -243,6 +314,7 @@ int run_scene(const std::string& scene_path, const std::string& out_dir, Stages 
                              "no dem.h5 (output.fields is false or the DEM stopped "
                              "before its ramp ended)"}};
   }
+  if (stages.dem) summary["verdict"] = make_verdict(ctx.scene, summary);
   if (stop_requested) throw InterruptedError("interrupted; nothing was moved into " + out_dir);
   write_summary(ctx, summary);
   staged.commit();
@@ -260,13 +332,18 @@ int run_scene(const std::string& scene_path, const std::string& out_dir, Stages 
         const std::string effort =
             is_static ? std::to_string(d["static_iterations"].get<long>()) + " GMRES iterations"
                       : std::to_string(d["steps"].get<long>()) + " steps";
+        auto fixed = [&d](const char* key) {
+          if (!d[key].is_number()) return std::string("n/a");
+          char text[32];
+          std::snprintf(text, sizeof text, "%.4f", d[key].get<double>());
+          return std::string(text);
+        };
         std::printf(
-            "dem: E_macro %.6g Pa (error %+.3f %%), nu diagonal %.4f, bonds %s, faces %.4f, %s, "
+            "dem: E_macro %.6g Pa (error %+.3f %%), nu diagonal %s, bonds %s, faces %s, %s, "
             "%.2f s\n",
             d["E_macro"].get<double>(), 100 * d["E_error"].get<double>(),
-            d["nu_diagonal"].get<double>(),
-            d["nu_bonds"].is_null() ? "n/a" : std::to_string(d["nu_bonds"].get<double>()).c_str(),
-            d["nu_faces"].get<double>(), effort.c_str(), d["wall_seconds"].get<double>());
+            fixed("nu_diagonal").c_str(), fixed("nu_bonds").c_str(), fixed("nu_faces").c_str(),
+            effort.c_str(), d["wall_seconds"].get<double>());
       } else if (d["solver"] == "static") {
         std::printf("dem: static solver did not converge (%s)\n",
                     d["instability"].get<std::string>().c_str());
@@ -282,9 +359,10 @@ int run_scene(const std::string& scene_path, const std::string& out_dir, Stages 
                   f["wall_seconds"].get<double>());
     }
     if (summary.contains("compare")) print_comparison(summary["compare"]);
+    if (summary.contains("verdict")) print_verdict(summary["verdict"]);
     std::printf("wrote %s/summary.json\n", out_dir.c_str());
   }
-  return exit_ok;
+  return verdict_status(summary, fail_on_verdict);
 }
 
 // `demfem sweep SWEEP.json`: every case validated first, then run in order into
@@ -350,6 +428,25 @@ int run_sweep(const std::string& sweep_path, const std::string& out_dir, const M
   return exit_ok;
 }
 
+// `demfem packing --from FILE --out P.h5 [--size Lx Ly Lz]`: any packing format to demfem's
+// HDF5 (the box from --size, else the file, else the extent: dem/packing_import.h).
+int convert_packing(const std::string& from, const std::vector<double>& size,
+                    const std::string& out, const MpiSession& mpi) {
+  std::optional<Vec3> box;
+  if (!size.empty()) {
+    for (double v : size)
+      if (!(v > 0) || !std::isfinite(v))
+        throw InputError("--size", "every side must be > 0, got " + std::to_string(v));
+    box = Vec3{size[0], size[1], size[2]};
+  }
+  const dem::ImportedPacking p = dem::import_packing(from, box);
+  if (mpi.rank() == 0) dem::write_packing(out, p.packing);
+  std::printf("wrote %s: %zu spheres from %s (%s), box %g x %g x %g m (from the %s)\n", out.c_str(),
+              p.packing.size(), from.c_str(), dem::format_name(p.format), p.packing.box.size.x,
+              p.packing.box.size.y, p.packing.box.size.z, p.box_source.c_str());
+  return exit_ok;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -372,6 +469,9 @@ int main(int argc, char** argv) {
                   "explicit DEM: write OUT.checkpoint.h5 every N steps (and on SIGINT/SIGTERM)")
       ->check(CLI::NonNegativeNumber);
   run->add_flag("--resume", checkpoints.resume, "continue from OUT.checkpoint.h5");
+  bool fail_on_verdict = false;
+  run->add_flag("--fail-on-verdict", fail_on_verdict,
+                "exit status 6 when the verdict fails (docs/cli.md)");
 
   auto* dem_cmd = app.add_subcommand("dem", "run the DEM stage alone");
   dem_cmd->add_option("scene", scene, "scene file (JSON)")->required();
@@ -391,8 +491,15 @@ int main(int argc, char** argv) {
   areas->add_option("scene", scene, "scene file (JSON)")->required();
   areas->add_option("--out", out, "output directory")->capture_default_str();
 
-  auto* pack = app.add_subcommand("packing", "generate the scene's packing into an HDF5 file");
-  pack->add_option("scene", scene, "scene file (JSON)")->required();
+  auto* pack = app.add_subcommand(
+      "packing", "generate the scene's packing, or convert a packing file, into an HDF5 file");
+  std::string packing_from;
+  std::vector<double> packing_size;
+  auto* pack_scene = pack->add_option("scene", scene, "scene file (JSON)");
+  pack->add_option("--from", packing_from,
+                   "packing file to convert (text/CSV, YADE export.text, LAMMPS dump, HDF5)")
+      ->excludes(pack_scene);
+  pack->add_option("--size", packing_size, "with --from: the box Lx Ly Lz (m)")->expected(3);
   pack->add_option("--out", packing_out, "packing file (.h5)")->required();
 
   std::string sweep_file;
@@ -403,7 +510,18 @@ int main(int argc, char** argv) {
   std::string run_dir;
   auto* compare_cmd =
       app.add_subcommand("compare", "DEM against FEM at the sphere centres of a finished run");
-  compare_cmd->add_option("run_dir", run_dir, "run directory (with dem.h5, fem.h5)")->required();
+  auto* compare_dir =
+      compare_cmd->add_option("run_dir", run_dir, "run directory (with dem.h5, fem.h5)");
+  std::string foreign_result;
+  compare_cmd
+      ->add_option("--dem", foreign_result,
+                   "another code's DEM result (docs/formats.md, \"Foreign DEM results\"); "
+                   "with --scene and --out")
+      ->excludes(compare_dir);
+  compare_cmd->add_option("--scene", scene, "with --dem: the scene the result was run on");
+  compare_cmd->add_option("--out", out, "with --dem: output directory")->capture_default_str();
+  compare_cmd->add_flag("--fail-on-verdict", fail_on_verdict,
+                        "exit status 6 when the verdict fails (docs/cli.md)");
   auto* report_cmd = app.add_subcommand(
       "report", "write report.html + report.md of a run (sweep.html of a sweep)");
   report_cmd->add_option("run_dir", run_dir, "run directory")->required();
@@ -422,13 +540,16 @@ int main(int argc, char** argv) {
     if (*run) {
       Stages st;
       st.fem_if_scene_enables = true;
-      return run_scene(scene, out, st, quiet, mpi, checkpoints);
+      return run_scene(scene, out, st, quiet, mpi, checkpoints, true, fail_on_verdict);
     }
     if (*dem_cmd)
       return run_scene(scene, out, Stages{false, false, true, false}, quiet, mpi, checkpoints);
     if (*fem_cmd) return run_scene(scene, out, Stages{false, false, false, true}, true, mpi);
     if (*areas) return run_scene(scene, out, Stages{true, true, false, false}, true, mpi);
+    if (*pack && !packing_from.empty())
+      return convert_packing(packing_from, packing_size, packing_out, mpi);
     if (*pack) {
+      if (scene.empty()) throw InputError("packing", "give a scene file or --from FILE");
       const Scene s = read_scene(scene);
       validate_run_inputs(s);
       const dem::Packing p = make_packing(s);
@@ -437,12 +558,19 @@ int main(int argc, char** argv) {
       return exit_ok;
     }
     if (*sweep_cmd) return run_sweep(sweep_file, output_path(out).string(), mpi);
-    if (*compare_cmd) return mpi.rank() == 0 ? compare_run(output_path(run_dir).string()) : exit_ok;
+    if (*compare_cmd && !foreign_result.empty())
+      return compare_foreign(foreign_result, scene, out, mpi, fail_on_verdict);
+    if (*compare_cmd && run_dir.empty())
+      throw InputError("compare", "give a run directory, or --dem FILE --scene SCENE");
+    if (*compare_cmd)
+      return mpi.rank() == 0 ? compare_run(output_path(run_dir).string(), fail_on_verdict)
+                             : exit_ok;
     if (*report_cmd) return mpi.rank() == 0 ? report_run(output_path(run_dir).string()) : exit_ok;
     if (*validate) {
-      const Scene s = read_scene(scene);
+      Scene s = read_scene(scene);
+      // the packing file must be readable too, and may give the size
+      if (s.packing.kind == "file") apply_packing_box(s, make_packing(s));
       validate_run_inputs(s);
-      if (s.packing.kind == "file") make_packing(s);  // the packing file must be readable too
       std::printf("%s: valid\n", scene.c_str());
       return exit_ok;
     }

@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <numeric>
+#include <optional>
 #include <unordered_map>
 
 #include "common/atomic_file.h"
@@ -22,7 +23,9 @@
 #include "dem/explicit_solver.h"
 #include "dem/io.h"
 #include "dem/measure.h"
+#include "dem/packing_import.h"
 #include "dem/random_packing.h"
+#include "dem/rattlers.h"
 #include "dem/stability.h"
 #include "dem/static_solver.h"
 #include "dem/ucs_model.h"
@@ -81,6 +84,15 @@ void check_connectivity(const dem::Packing& packing, const dem::BondList& bonds)
   if (pieces > 1)
     throw FileError("packing: the bonded specimen falls apart into " + std::to_string(pieces) +
                     " disconnected pieces; raise packing.bond_tolerance or fix the packing");
+}
+
+// packing.rattlers = remove: what was dropped (summary.json's packing.rattlers).
+json rattler_summary(const dem::Rattlers& r) {
+  return {{"removed", r.spheres.size()},
+          {"unbonded", r.unbonded},
+          {"detached", r.detached},
+          {"volume_fraction", r.volume_fraction},
+          {"spheres", r.spheres}};
 }
 
 dem::AreaOptions area_options(const Scene& s) {
@@ -165,11 +177,26 @@ dem::BondList power_face_bonds(const dem::Packing& packing) {
 
 }  // namespace
 
-dem::BondList bonded_packing(const Scene& scene, const dem::Packing& packing) {
+dem::BondList bonded_packing(const Scene& scene, dem::Packing& packing, json* rattlers) {
   dem::BondList bonds = scene.packing.bonds == "power_faces"
                             ? power_face_bonds(packing)
                             : dem::find_bonds(packing, scene.packing.bond_tolerance);
-  check_connectivity(packing, bonds);
+  if (scene.packing.rattlers == "refuse") {
+    check_connectivity(packing, bonds);
+    return bonds;
+  }
+  const dem::Rattlers r = dem::find_rattlers(packing, bonds, scene.dem.face_tolerance);
+  if (r.spanning_pieces == 0)
+    throw FileError("packing: no bonded piece of the packing reaches both platens (" +
+                    std::to_string(r.pieces) +
+                    " pieces); raise packing.bond_tolerance or fix the packing");
+  if (r.spanning_pieces > 1)
+    throw FileError("packing: the bonded specimen falls apart into " +
+                    std::to_string(r.spanning_pieces) +
+                    " pieces that each reach both platens; raise packing.bond_tolerance or fix "
+                    "the packing");
+  dem::remove_spheres(r, packing, bonds);
+  if (rattlers) *rattlers = rattler_summary(r);
   return bonds;
 }
 
@@ -189,7 +216,7 @@ void validate_run_inputs(const Scene& scene) {
 #endif
 }
 
-dem::Packing make_packing(const Scene& s) {
+dem::Packing make_packing(const Scene& s, json* source) {
   const dem::Box box{{s.specimen.size[0], s.specimen.size[1], s.specimen.size[2]}};
   const auto& p = s.packing;
   dem::Packing packing;
@@ -209,14 +236,28 @@ dem::Packing make_packing(const Scene& s) {
     r.target_porosity = p.porosity;
     r.sphere_count = std::size_t(p.count);
     r.seed = p.seed;
+    // Gap bonds: no sphere of the generated packing is left without one (docs/packings.md).
+    r.settle_rattlers = p.bonds == "gap";
+    r.bond_gap_tolerance = p.bond_tolerance;
     packing = dem::random_packing(r);
   } else {
-    packing = dem::read_packing(p.file);
-    for (int k = 0; k < 3; ++k)
-      if (std::abs(packing.box.size[k] - s.specimen.size[k]) > 1e-9 * s.specimen.size[k])
-        throw InputError("specimen.size", "does not match the box of packing file " + p.file);
+    std::optional<Vec3> scene_box;
+    if (!s.specimen.size_from_packing) scene_box = box.size;
+    const dem::ImportedPacking imported = dem::import_packing(p.file, scene_box);
+    packing = imported.packing;
+    if (source)
+      *source = {{"file", p.file},
+                 {"format", dem::format_name(imported.format)},
+                 {"box_source", imported.box_source},
+                 {"shift", {imported.shift.x, imported.shift.y, imported.shift.z}},
+                 {"box", {packing.box.size.x, packing.box.size.y, packing.box.size.z}}};
   }
   return packing;
+}
+
+void apply_packing_box(Scene& scene, const dem::Packing& packing) {
+  if (!scene.specimen.size_from_packing) return;
+  for (int k = 0; k < 3; ++k) scene.specimen.size[std::size_t(k)] = packing.box.size[k];
 }
 
 json provenance(const RunContext& ctx) {
@@ -630,6 +671,21 @@ std::string solve_explicit(const RunContext& ctx, const dem::UcsModel& model, de
   return "";
 }
 
+// How the platens and the side faces found their spheres, and why each measure that is null
+// has no value (docs/dem.md, "Packings inside walls").
+void add_measure_rules(const dem::UcsModel& model, const dem::UcsMeasurements& m, json& j) {
+  j["platen_rule"] = {{"bottom", model.platen_rule[0]}, {"top", model.platen_rule[1]}};
+  if (model.platen_gap != model.packing.box.size.z) j["platen_gap"] = model.platen_gap;
+  json faces = json::object();
+  const char* names[4] = {"x0", "x1", "y0", "y1"};
+  for (std::size_t k = 0; k < 4; ++k)
+    faces[names[k]] = {{"rule", m.side_face_rule[k]}, {"spheres", m.side_face_spheres[k]}};
+  j["side_faces"] = faces;
+  json undefined = json::object();
+  for (const auto& [key, why] : m.undefined) undefined[key] = why;
+  j["undefined"] = undefined;
+}
+
 // Eqs. 25-26 and the interior diagnostics of a solved state, into `j`; the fields to dem.h5.
 void measure_dem(const RunContext& ctx, const dem::UcsModel& model, const dem::DemState& state,
                  json& j) {
@@ -666,6 +722,7 @@ void measure_dem(const RunContext& ctx, const dem::UcsModel& model, const dem::D
   j["E_interior_error"] = finite_or_null(relative_error(m.E_interior, E));
   j["nu_interior"] = finite_or_null(m.nu_interior);
   j["nu_interior_error"] = finite_or_null(relative_error(m.nu_interior, nu));
+  add_measure_rules(model, m, j);
   if (s.output.fields && ctx.mpi_rank == 0) dem::write_dem_fields(ctx.out_dir, model, state, m);
 }
 
@@ -682,8 +739,12 @@ json run_dem_stage(const RunContext& ctx, const dem::Packing& packing, dem::Bond
   if (not_measured.empty()) {
     measure_dem(ctx, model, state, j);
   } else {
-    for (const char* key : {"E_macro", "E_error", "nu_diagonal", "nu_bonds", "nu_faces"})
+    json undefined = json::object();
+    for (const char* key : {"E_macro", "E_error", "nu_diagonal", "nu_bonds", "nu_faces"}) {
       j[key] = nullptr;
+      undefined[key] = "not measured: " + not_measured;
+    }
+    j["undefined"] = undefined;
   }
   j["wall_seconds"] =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

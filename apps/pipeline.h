@@ -30,11 +30,20 @@ struct RunContext {
 // read_scene), the FEM section, input files. Throws InputError / FileError.
 void validate_run_inputs(const Scene& scene);
 
-dem::Packing make_packing(const Scene& scene);
+// The scene's packing: generated, or read from packing.file in any format
+// dem/packing_import.h reads; then `source` (if given) says which format and where the box
+// came from.
+dem::Packing make_packing(const Scene& scene, nlohmann::json* source = nullptr);
 
-// The bonds of the packing (packing.bond_tolerance); refuses packings that cannot carry a load:
-// spheres without bonds, disconnected pieces.
-dem::BondList bonded_packing(const Scene& scene, const dem::Packing& packing);
+// specimen.size from the packing's box where the scene leaves it to the file.
+void apply_packing_box(Scene& scene, const dem::Packing& packing);
+
+// The bonds of the packing (packing.bond_tolerance). packing.rattlers = refuse: refuses packings
+// with spheres without bonds or in several pieces. remove: drops the rattlers from `packing`
+// (dem/rattlers.h) and records them in `rattlers`; refuses a packing with no piece, or with
+// several pieces, reaching both platens.
+dem::BondList bonded_packing(const Scene& scene, dem::Packing& packing,
+                             nlohmann::json* rattlers = nullptr);
 
 // Stages; each returns its part of summary.json and writes its files into ctx.out_dir.
 nlohmann::json run_packing_stage(const RunContext& ctx, const dem::Packing& packing);

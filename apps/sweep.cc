@@ -180,9 +180,10 @@ Sweep read_sweep(const std::string& path) {
       c.scene["name"] = sweep.name + "-" + c.id;
       c.scene["description"] = label.empty() ? "the base scene" : label;
       try {
-        const Scene scene = parse_scene(c.scene, path);
+        Scene scene = parse_scene(c.scene, path);
+        // the file must be readable too, and may give the size
+        if (scene.packing.kind == "file") apply_packing_box(scene, make_packing(scene));
         validate_run_inputs(scene);
-        if (scene.packing.kind == "file") make_packing(scene);  // the file must be readable too
       } catch (const InputError& e) {
         throw InputError("", path + ": case " + c.id + " (" + label + "): " + e.what());
       } catch (const FileError& e) {

@@ -13,6 +13,7 @@ enum ExitStatus : int {
   exit_bad_file = 3,        // missing, unreadable or inconsistent input file (packing, areas)
   exit_solver_failure = 4,  // a solver did not converge (FEM residual, static DEM solve)
   exit_interrupted = 5,     // SIGINT/SIGTERM: a checkpoint was written, continue with --resume
+  exit_verdict_failed = 6,  // --fail-on-verdict: the run finished, its verdict failed
 };
 
 // A bad value in the scene or on the command line. `key` is the key path ("material.nu").

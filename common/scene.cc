@@ -1,5 +1,6 @@
 #include "common/scene.h"
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -110,6 +111,22 @@ Scene read_scene(const std::string& path) {
   return parse_scene(json, path);
 }
 
+const std::vector<VerdictFigure>& verdict_figures() {
+  static const std::vector<VerdictFigure> figures = {
+      {"E", "dem", "E_error", 0.02},
+      {"E_interior", "dem", "E_interior_error", 0.05},
+      {"nu_diagonal", "dem", "nu_diagonal_error", 0.10},
+      {"nu_bonds", "dem", "nu_bonds_error", 0.10},
+      {"nu_faces", "dem", "nu_faces_error", 0.05},
+      {"nu_interior", "dem", "nu_interior_error", 0.05},
+      {"displacement_l2", "compare", "displacement_error_l2", 0.05},
+      {"displacement_l2_interior", "compare", "displacement_error_l2_interior", 0.05},
+      {"stress_l2", "compare", "stress_error_l2", 0.30},
+      {"stress_l2_interior", "compare", "stress_error_l2_interior", 0.20},
+  };
+  return figures;
+}
+
 Scene parse_scene(const nlohmann::json& json, const std::string& source_path) {
   Scene s;
   s.source_path = source_path;
@@ -123,12 +140,21 @@ Scene parse_scene(const nlohmann::json& json, const std::string& source_path) {
   };
 
   {
+    // A packing file may carry its own box (docs/scene.md, "Imported packings"): then the size
+    // may be left out and is taken from the file.
+    const bool from_file = json.is_object() && json.contains("packing") &&
+                           json["packing"].is_object() && json["packing"].contains("kind") &&
+                           json["packing"]["kind"] == "file";
     JsonReader r = root.child("specimen");
-    const auto size = r.numbers("size", 3);
-    for (int k = 0; k < 3; ++k) {
-      JsonReader::require(size[k] > 0, r.key_path("size"),
-                          "every side must be > 0, got " + format_value(size[k]));
-      s.specimen.size[k] = size[k];
+    if (from_file && !r.has("size")) {
+      s.specimen.size_from_packing = true;
+    } else {
+      const auto size = r.numbers("size", 3);
+      for (int k = 0; k < 3; ++k) {
+        JsonReader::require(size[k] > 0, r.key_path("size"),
+                            "every side must be > 0, got " + format_value(size[k]));
+        s.specimen.size[k] = size[k];
+      }
     }
     r.finish();
   }
@@ -162,6 +188,7 @@ Scene parse_scene(const nlohmann::json& json, const std::string& source_path) {
       }
     }
     p.bonds = r.choice("bonds", {"gap", "power_faces"}, "gap");
+    p.rattlers = r.choice("rattlers", {"remove", "refuse"}, "remove");
     p.bond_tolerance = r.number("bond_tolerance", p.kind == "random" ? 0.05 : 1e-6);
     JsonReader::require(p.bond_tolerance > -1 && p.bond_tolerance < 1, r.key_path("bond_tolerance"),
                         "must be in (-1, 1), got " + format_value(p.bond_tolerance));
@@ -365,6 +392,21 @@ Scene parse_scene(const nlohmann::json& json, const std::string& source_path) {
   } else {
     root.raw("fem");
     s.fem = nlohmann::json::object();
+  }
+  {
+    JsonReader r = root.child("verdict");
+    for (const VerdictFigure& f : verdict_figures()) {
+      double tolerance = f.tolerance;
+      if (r.has(f.name)) {
+        const nlohmann::json& v = r.raw(f.name);
+        JsonReader::require(v.is_null() || (v.is_number() && v.get<double>() > 0),
+                            r.key_path(f.name),
+                            "must be a tolerance > 0 or null (not judged), got " + v.dump());
+        tolerance = v.is_null() ? std::nan("") : v.get<double>();
+      }
+      s.verdict.tolerance.emplace_back(f.name, tolerance);
+    }
+    r.finish();
   }
   {
     JsonReader r = root.child("output");

@@ -17,15 +17,20 @@ struct Scene {
 
   struct Specimen {
     std::array<double, 3> size{};  // m
+    // kind = file without specimen.size: the size is the packing file's box, set once the file
+    // is read (apply_packing_box)
+    bool size_from_packing = false;
   } specimen;
 
   struct PackingSection {
-    std::string kind;              // cartesian | staggered | random | file
-    double diameter = 0;           // m (mean diameter for random)
-    double spacing = 0;            // lattice spacing / constant, m (default: diameter)
-    std::string file;              // HDF5 packing for kind = file (relative to the scene)
+    std::string kind;     // cartesian | staggered | random | file
+    double diameter = 0;  // m (mean diameter for random)
+    double spacing = 0;   // lattice spacing / constant, m (default: diameter)
+    std::string file;  // packing file for kind = file (HDF5, text, LAMMPS; relative to the scene)
     std::string bonds = "gap";     // gap (bond_tolerance) | power_faces (power-diagram neighbours)
     double bond_tolerance = 1e-6;  // bond if gap <= tol * (R1 + R2) / 2
+    // remove | refuse: spheres without a bond and pieces that do not reach both platens
+    std::string rattlers = "remove";
     // random
     std::string distribution = "uniform";  // uniform | lognormal | discrete
     double spread = 0.25;                  // uniform: relative half-width; lognormal: std of ln d
@@ -96,6 +101,12 @@ struct Scene {
   nlohmann::json fem;  // validated by the FEM stage (docs/fem.md)
   bool fem_enabled = false;
 
+  // Acceptance tolerances on |relative error| per figure (docs/scene.md, `verdict`); a figure
+  // whose tolerance is null is not judged. In the order of verdict_figures().
+  struct Verdict {
+    std::vector<std::pair<std::string, double>> tolerance;  // NaN: not judged
+  } verdict;
+
   struct Output {
     bool fields = true;  // HDF5 + XDMF fields
   } output;
@@ -107,6 +118,15 @@ const nlohmann::json& reading_defaults(const std::string& reading);
 
 // Every resolved choice of the law, as scene keys (summary.json's dem.choices).
 nlohmann::json law_choices(const Scene::Dem& dem);
+
+// The figures a verdict judges, with the summary.json key each reads and its default tolerance.
+struct VerdictFigure {
+  const char* name;     // the scene key under `verdict`
+  const char* section;  // summary.json section: dem | compare
+  const char* key;      // the relative error it judges
+  double tolerance;     // default
+};
+const std::vector<VerdictFigure>& verdict_figures();
 
 // Parses and validates; throws InputError (key path + value) or FileError (unreadable file).
 Scene read_scene(const std::string& path);

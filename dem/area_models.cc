@@ -38,6 +38,15 @@ std::array<bool, 3> mirror_axes(int face_mask) {
   return {(face_mask & 3) != 0, (face_mask & 12) != 0, (face_mask & 48) != 0};
 }
 
+// The box faces with no centre on them (a packing made inside walls, docs/dem.md "Packings inside
+// walls"): bit 2k for the low face of axis k, 2k+1 for the high.
+int walled_faces(const Packing& packing, double tolerance) {
+  int on_face = 0;
+  for (std::size_t s = 0; s < packing.size(); ++s)
+    on_face |= faces_touched(packing.position[s], packing.radius[s], packing.box, tolerance);
+  return ~on_face & 63;
+}
+
 }  // namespace
 
 double alpha_for_face_count(double n, AlphaOutsideTable outside) {
@@ -124,6 +133,8 @@ std::vector<double> alpha_end_areas(const Packing& packing, const BondList& bond
   };
   std::vector<End> ends;
   std::vector<double> overlaps;  // one per face of the completed cell, for Eq. 24
+  const int walled =
+      options.boundary == AlphaBoundary::mirror ? walled_faces(packing, options.face_tolerance) : 0;
   for (std::size_t s = 0; s < n; ++s) {
     const double R = packing.radius[s];
     const int bond_count = int(start[s + 1] - start[s]);
@@ -162,6 +173,17 @@ std::vector<double> alpha_end_areas(const Packing& packing, const BondList& bond
       ends.push_back(end);
       total_area += end.images * end.initial_area;
       overlaps.insert(overlaps.end(), end.images, bonds.initial_overlap[b]);
+    }
+    // A wall closes the cell of a sphere whose ball reaches it: one more face, to the sphere's
+    // own image across the wall (gap 2h), which counts in α and in the area shared out.
+    for (int f = 0; f < 6; ++f) {
+      if (!(walled & (1 << f)) || overlaps.empty()) continue;
+      const int k = f / 2;
+      const double h =
+          f % 2 == 0 ? packing.position[s][k] : packing.box.size[k] - packing.position[s][k];
+      if (h > (1 + options.face_tolerance) * R) continue;
+      total_area += initial_bond_area(R, R, options.initial_radius);
+      overlaps.push_back(2 * R - 2 * h);
     }
     if (overlaps.empty()) continue;
     const double r_star = effective_radius(R, overlaps);  // over the completed cell

@@ -144,7 +144,7 @@ ExplicitStepper::ExplicitStepper(const UcsModel& model, const ExplicitOptions& o
   const double dt = time_step_, c = damping_;
   keep_ = (1.0 - 0.5 * c * dt) / (1.0 + 0.5 * c * dt);
   gain_ = dt / (1.0 + 0.5 * c * dt);
-  platen_travel_ = 0.5 * options.strain * model.packing.box.size.z;  // half the shortening each
+  platen_travel_ = 0.5 * options.strain * model.platen_gap;  // half the shortening each
   const std::size_t ns = model.spheres();
   inv_mass_.resize(ns);
   inv_inertia_.resize(ns);

@@ -101,7 +101,11 @@ UcsMeasurements measure_ucs(const UcsModel& model, const DemState& state,
     const Vec3 d0 = p.position[b] - p.position[a];
     const Vec3 d1 = d0 + state.u[b] - state.u[a];
     double nu = 0;
-    m.nu_diagonal = poisson_ratio_between(d0, d1, nu) ? nu : 0.0;
+    m.nu_diagonal = poisson_ratio_between(d0, d1, nu) ? nu : std::nan("");
+    if (std::isnan(m.nu_diagonal))
+      m.undefined.emplace_back("nu_diagonal",
+                               "the two most distant centres have no lateral or no axial "
+                               "projection");
   }
 
   // Bonds
@@ -138,6 +142,10 @@ UcsMeasurements measure_ucs(const UcsModel& model, const DemState& state,
     ++sphere_count[j];
   }
   m.nu_bonds = m.inclined_bonds > 0 ? sum / m.inclined_bonds : 0.0;
+  if (m.inclined_bonds == 0)
+    m.undefined.emplace_back("nu_bonds", "no bond is inclined by more than " +
+                                             std::to_string(options.bond_inclination_min_deg) +
+                                             " degrees from the axes");
   if (m.inclined_bonds > 0) {
     m.nu_bonds_median = quantile(inclined_nu, 0.5);
     m.nu_bonds_p10 = quantile(inclined_nu, 0.1);
@@ -150,23 +158,46 @@ UcsMeasurements measure_ucs(const UcsModel& model, const DemState& state,
     if (sphere_count[i] > 0) m.nu_per_sphere[i] = sphere_sum[i] / sphere_count[i];
 
   // Side faces: mean lateral displacement of the spheres on x = 0, x = Lx, y = 0, y = Ly.
-  double lateral_strain[2] = {0, 0};
+  double lateral_strain_sum = 0;
+  int measured_axes = 0;
   for (int axis = 0; axis < 2; ++axis) {
-    double lo = 0, hi = 0;
-    long nlo = 0, nhi = 0;
-    for (std::size_t i = 0; i < ns; ++i) {
-      const double tol = options.face_tolerance * p.radius[i];
-      if (p.position[i][axis] <= tol) {
-        lo += state.u[i][axis];
-        ++nlo;
-      } else if (p.position[i][axis] >= L[axis] - tol) {
-        hi += state.u[i][axis];
-        ++nhi;
+    double u_sum[2] = {0, 0}, x_sum[2] = {0, 0};
+    long count[2] = {0, 0};
+    bool outermost[2] = {false, false};
+    for (int end = 0; end < 2; ++end) {
+      // The centres on the face, or failing them the balls that reach it.
+      for (double reach : {options.face_tolerance, 1.0 + options.face_tolerance}) {
+        for (std::size_t i = 0; i < ns; ++i) {
+          const double x = p.position[i][axis], r = reach * p.radius[i];
+          if (end == 0 ? x <= r : x >= L[axis] - r) {
+            u_sum[end] += state.u[i][axis];
+            x_sum[end] += x;
+            ++count[end];
+          }
+        }
+        if (count[end] > 0) break;
+        outermost[end] = true;
       }
+      m.side_face_spheres[std::size_t(2 * axis + end)] = count[end];
+      if (outermost[end]) m.side_face_rule[std::size_t(2 * axis + end)] = "outermost";
     }
-    if (nlo > 0 && nhi > 0) lateral_strain[axis] = (hi / nhi - lo / nlo) / L[axis];
+    if (count[0] == 0 || count[1] == 0) continue;
+    const double gauge =
+        outermost[0] || outermost[1] ? x_sum[1] / count[1] - x_sum[0] / count[0] : L[axis];
+    lateral_strain_sum += (u_sum[1] / count[1] - u_sum[0] / count[0]) / gauge;
+    ++measured_axes;
   }
-  m.nu_faces = 0.5 * (lateral_strain[0] + lateral_strain[1]) / options.strain;
+  if (measured_axes == 2) {
+    m.nu_faces = 0.5 * lateral_strain_sum / options.strain;
+  } else if (measured_axes == 1) {
+    m.nu_faces = lateral_strain_sum / options.strain;
+    m.undefined.emplace_back("nu_faces_axes",
+                             "one pair of side faces has no sphere on or touching it: nu_faces "
+                             "is the other pair's");
+  } else {
+    m.nu_faces = std::nan("");
+    m.undefined.emplace_back("nu_faces", "no pair of side faces has spheres on or touching both");
+  }
 
   // Interior fit u ≈ u0 + ∇u x over spheres away from every face.
   double mean_d = 0;
@@ -187,10 +218,20 @@ UcsMeasurements measure_ucs(const UcsModel& model, const DemState& state,
     for (int k = 0; k < 3; ++k) atb.col(k) += row * state.u[i][k];
     stress_zz += state.stress[i].zz;
   }
-  if (m.interior_spheres >= 8) {
+  m.nu_interior = m.E_interior = std::nan("");
+  if (m.interior_spheres < 8) {
+    const std::string why = std::to_string(m.interior_spheres) +
+                            " sphere(s) lie at least measure.interior_layers mean diameters "
+                            "from every face; the interior fit needs 8";
+    m.undefined.emplace_back("E_interior", why);
+    m.undefined.emplace_back("nu_interior", why);
+  } else {
     const Eigen::Matrix<double, 4, 3> coef = ata.ldlt().solve(atb);
     const double exx = coef(1, 0), eyy = coef(2, 1), ezz = coef(3, 2);
-    if (ezz != 0) {
+    if (ezz == 0) {
+      m.undefined.emplace_back("E_interior", "the interior spheres show no axial strain");
+      m.undefined.emplace_back("nu_interior", "the interior spheres show no axial strain");
+    } else {
       m.nu_interior = -0.5 * (exx + eyy) / ezz;
       // In equilibrium every horizontal section carries the platen force: the interior modulus
       // is that stress over the interior's own strain (soft or stiff skin layers drop out).

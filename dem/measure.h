@@ -1,6 +1,9 @@
 // Macro measurements of the UCS test (paper Section 4.2) and field diagnostics.
 #pragma once
 
+#include <array>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "dem/explicit_solver.h"
@@ -33,7 +36,14 @@ struct UcsMeasurements {
   // the bonds' elongations, ν = −ε_lat / ε_ax with ε_lat = Σ Δ_xy d_xy / Σ d_xy² and
   // ε_ax = Σ Δ_z d_z / Σ d_z² (Δ the change of a bond's projection, d the projection).
   double nu_bonds_median = 0, nu_bonds_p10 = 0, nu_bonds_p90 = 0, nu_bonds_fit = 0;
-  double nu_faces = 0;  // side faces' mean lateral displacement
+  // Side faces' mean lateral displacement: the spheres whose centre lies on the face, or where
+  // none does (a packing made inside walls) the outermost ones, whose ball reaches it, over the
+  // distance between the two faces' mean centres (docs/dem.md, "Packings inside walls").
+  double nu_faces = 0;
+  std::array<long, 4> side_face_spheres{};  // x = 0, x = Lx, y = 0, y = Ly
+  std::array<const char*, 4> side_face_rule{{"centres", "centres", "centres", "centres"}};
+  // Measures that have nothing to be measured on are NaN; here each one's reason.
+  std::vector<std::pair<std::string, std::string>> undefined;
   // Interior: least-squares strain of the spheres at least `interior_layers` mean diameters
   // from every face; E_interior is the platen stress over that strain.
   double nu_interior = 0, E_interior = 0;

@@ -343,6 +343,48 @@ Packing generate(const RandomPackingParameters& p, std::size_t n, RandomPackingR
   return packing;
 }
 
+// The first s > 0 at which a sphere of radius r moving from x along the unit vector u touches
+// the sphere (c, rc); infinite if it never does.
+double first_contact(Vec3 x, Vec3 u, double r, Vec3 c, double rc) {
+  const Vec3 d = x - c;
+  const double reach = r + rc, b = dot(d, u), q = dot(d, d) - reach * reach;
+  const double discriminant = b * b - q;
+  if (discriminant < 0) return INFINITY;
+  const double s = -b - std::sqrt(discriminant);
+  return s > 0 ? s : INFINITY;
+}
+
+// settle_rattlers: each sphere without a bond at `tolerance` moves towards its nearest
+// neighbour (by gap) until it touches the first sphere on that line.
+int settle_rattlers(Packing& packing, double tolerance) {
+  const BondList bonds = find_bonds(packing, tolerance);
+  const std::vector<int> coordination = dem::coordination(bonds, packing.size());
+  int moved = 0;
+  for (std::size_t i = 0; i < packing.size(); ++i) {
+    if (coordination[i] > 0) continue;
+    const Vec3 x = packing.position[i];
+    const double r = packing.radius[i];
+    std::size_t nearest = i;
+    double best = INFINITY;
+    for (std::size_t k = 0; k < packing.size(); ++k) {
+      const double gap = k == i ? INFINITY : norm(packing.position[k] - x) - r - packing.radius[k];
+      if (gap < best) best = gap, nearest = k;
+    }
+    if (nearest == i || !(best > 0)) continue;
+    const Vec3 to = packing.position[nearest] - x;
+    const Vec3 u = (1.0 / norm(to)) * to;
+    double travel = INFINITY;
+    for (std::size_t k = 0; k < packing.size(); ++k)
+      if (k != i)
+        travel = std::min(travel, first_contact(x, u, r, packing.position[k], packing.radius[k]));
+    if (!std::isfinite(travel)) continue;
+    // Inside the box: x and the neighbour's centre are, and the box is convex.
+    packing.position[i] = x + travel * u;
+    ++moved;
+  }
+  return moved;
+}
+
 }  // namespace
 
 Packing random_packing(const RandomPackingParameters& p, RandomPackingReport* report) {
@@ -365,6 +407,7 @@ Packing random_packing(const RandomPackingParameters& p, RandomPackingReport* re
     n = corrected;
     packing = generate(p, n, rep);
   }
+  if (p.settle_rattlers) rep.settled_rattlers = settle_rattlers(packing, p.bond_gap_tolerance);
   rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (report) *report = rep;
   return packing;

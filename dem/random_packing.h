@@ -36,6 +36,11 @@ struct RandomPackingParameters {
   int growth_iterations = 600;    // iterations over which the radii grow to their final size
   double initial_scale = 0.6;     // radii start at this fraction of their final size
   double force_tolerance = 1e-6;  // stop when every sphere's net overlap force < this * mean d
+  // Rattlers (docs/packings.md, "Rattlers"): a sphere caged by its neighbours without a gap
+  // within bond_gap_tolerance of any of them is moved, once the packing is relaxed, along the
+  // line to its nearest neighbour until it touches the first sphere in its way. A rattler
+  // carries no force, so the packing's state is unchanged; a packing without one is unchanged.
+  bool settle_rattlers = false;
 };
 
 // What the generator did; optional output of random_packing.
@@ -44,7 +49,8 @@ struct RandomPackingReport {
   bool converged = false;   // force_tolerance reached before max_iterations
   double max_residual = 0;  // final max net overlap force / mean diameter
   int neighbour_list_builds = 0;
-  double seconds = 0;  // wall time of the generation
+  double seconds = 0;        // wall time of the generation
+  int settled_rattlers = 0;  // spheres moved into contact (settle_rattlers)
 };
 
 // Dense random packing by growth + overlap relaxation (see docs/packings.md). Deterministic for

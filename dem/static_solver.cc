@@ -45,9 +45,8 @@ class LinearNetwork {
     normal_.resize(nb);
     for (std::size_t b = 0; b < nb; ++b)
       normal_[b] = (1.0 / model.bonds.initial_length[b]) * model.offset0[b];
-    const Vec3 L = model.packing.box.size;
     const bool bonded = model.options.platens == Platens::bonded;
-    const double travel = 0.5 * strain * L.z;
+    const double travel = 0.5 * strain * model.platen_gap;
     dof_.assign(3 * ns, -1);
     prescribed_.assign(3 * ns, 0.0);
     std::vector<char> fixed(3 * ns, 0);

@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "dem/contact_law.h"
+#include "dem/rattlers.h"
 
 namespace demfem::dem {
 
@@ -59,6 +60,31 @@ void add_wall_bonds(UcsModel& m, const Packing& packing, const Material& materia
     }
     m.sphere_wall_offset[s + 1] = int(m.wall_bonds.size());
   }
+}
+
+// A platen plane with no centre on it (a packing made inside walls) meets, with platen_contact =
+// centres, the spheres whose ball reaches it: they are driven together, as a rigid platen
+// touching them would drive them, and the platen acts at their mean centre height.
+void outermost_platens(UcsModel& m, const Packing& packing, double tolerance) {
+  const std::size_t ns = packing.size();
+  double height[2] = {0.0, packing.box.size.z};
+  for (int side : {-1, 1}) {
+    bool any = false;
+    for (std::size_t s = 0; s < ns && !any; ++s) any = m.platen[s] == side;
+    if (any) continue;
+    double sum = 0;
+    long count = 0;
+    for (std::size_t s = 0; s < ns; ++s)
+      if (m.platen[s] == 0 && reaches_platen(packing, s, side, tolerance)) {
+        m.platen[s] = std::int8_t(side);
+        sum += packing.position[s].z;
+        ++count;
+      }
+    if (count == 0) continue;
+    m.platen_rule[side < 0 ? 0 : 1] = "outermost";
+    height[side < 0 ? 0 : 1] = sum / double(count);
+  }
+  m.platen_gap = height[1] - height[0];
 }
 
 // A dashpot on every bond: c = 2 γ √(m k) with m the pair's reduced mass, for k_n and k_t.
@@ -190,6 +216,8 @@ UcsModel make_ucs_model(Packing packing, BondList bonds, std::vector<double> are
     if (z <= options.face_tolerance * R) m.platen[s] = -1;
     if (z >= packing.box.size.z - options.face_tolerance * R) m.platen[s] = 1;
   }
+  m.platen_gap = packing.box.size.z;
+  if (!cells) outermost_platens(m, packing, options.face_tolerance);
   m.sphere_wall_offset.assign(ns + 1, 0);
   if (cells) add_wall_bonds(m, packing, material, wall_areas);
   if (options.stress_estimate == ModelOptions::StressEstimate::fabric) {

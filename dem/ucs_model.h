@@ -106,7 +106,14 @@ struct UcsModel {
   std::vector<std::array<double, 9>> inverse_neighbour_fabric;  // (Σ d⊗d)⁻¹ (shear_source strain)
   std::vector<double> mass, inertia;
   std::vector<std::int8_t> platen;  // −1 bottom, +1 top, 0 free
-  std::vector<char> skin;           // the ball reaches a face of the box
+  // How each platen (bottom, top) found its spheres: "centres" (centres on the plane) or
+  // "outermost" (no centre on it, platen_contact = centres: the spheres whose ball reaches the
+  // plane, acting at their mean centre height; docs/dem.md, "Packings inside walls").
+  std::array<const char*, 2> platen_rule{{"centres", "centres"}};
+  // The distance between the heights the platens act at, over which the strain is imposed: Lz,
+  // or with an outermost platen its spheres' mean centre height.
+  double platen_gap = 0;
+  std::vector<char> skin;  // the ball reaches a face of the box
   std::vector<int> coordination;
   // Each sphere's bonds, in bond order: entries b (the sphere is end i) or ~b (end j), sphere s
   // owning [sphere_bond_offset[s], sphere_bond_offset[s + 1]). Lets forces be gathered, not

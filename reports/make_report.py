@@ -96,7 +96,9 @@ class Run:
         self.scene = self.prov["scene"]
         self.E = self.scene["material"]["E"]
         self.nu = self.scene["material"]["nu"]
-        self.box = np.array(get(self.scene, "specimen", "size") or [np.nan] * 3, dtype=float)
+        # A packing file may give the box (docs/formats.md, "Imported packings").
+        self.box = np.array(get(self.scene, "specimen", "size")
+                            or get(s, "packing", "source", "box") or [np.nan] * 3, dtype=float)
         self.dem = s.get("dem")
         self.fem = s.get("fem")
         self.cmp = s.get("compare")
@@ -508,8 +510,6 @@ def figure_displacement_profiles(run):
 
 def section_header(doc, run):
     sc, dem, fem = run.scene, run.dem or {}, run.fem
-    name = sc.get("name") or os.path.basename(os.path.normpath(run.path))
-    doc.heading(1, f"UCS verification: {name}")
     if sc.get("description"):
         doc.para(sc["description"])
     if run.dem and not run.dem_stable:
@@ -550,6 +550,26 @@ def section_header(doc, run):
     else:
         rows.append(("FEM", "not run (`fem` absent from summary.json)"))
     doc.table(("run", ""), rows, numeric_from=99)
+
+
+def section_verdict(doc, run):
+    """The verdict table the report opens with (summary `verdict`, docs/compare.md)."""
+    v = run.summary.get("verdict")
+    if not isinstance(v, dict):
+        doc.note("No verdict in summary.json (a run written before verdicts, or without a DEM).")
+        return
+    doc.heading(2, "Verdict: " + ("PASS" if v.get("pass") else "FAIL"))
+    rows = []
+    for r in v.get("rows", []):
+        status = r.get("status", "n/a")
+        rows.append((r.get("figure", "?"), f"`{r.get('key', '')}`",
+                     pct(r["value"]) if is_num(r.get("value")) else "n/a",
+                     f"± {pct(r['tolerance'])}".replace("+", "") if is_num(r.get("tolerance"))
+                     else "—",
+                     {"pass": "pass", "fail": "**FAIL**"}.get(status, "n/a: " + r.get("reason", ""))))
+    doc.table(("figure", "summary key", "value", "tolerance", "pass/fail"), rows, numeric_from=2)
+    if v.get("reason"):
+        doc.warning(v["reason"])
 
 
 def section_macro(doc, run):
@@ -701,6 +721,8 @@ def main(argv):
         raise ReportError("usage: make_report.py RUN_DIR")
     run = Run(argv[1])
     doc = Document()
+    doc.heading(1, f"UCS verification: {run.scene.get('name') or os.path.basename(os.path.normpath(run.path))}")
+    section_verdict(doc, run)
     section_header(doc, run)
     section_macro(doc, run)
     section_compare(doc, run)

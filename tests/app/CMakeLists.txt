@@ -19,7 +19,12 @@ if(TARGET demfem_fem)
                    ${PROJECT_SOURCE_DIR}/scripts/check-report-browser
                    ${CMAKE_CURRENT_SOURCE_DIR}/small_staggered_fem.json
                    ${CMAKE_CURRENT_SOURCE_DIR}/unstable_nu05.json ${CMAKE_CURRENT_BINARY_DIR}/report)
-  set_tests_properties(app.compare_stage app.report_renders_in_chromium PROPERTIES TIMEOUT 180)
+  add_test(NAME app.foreign_compare
+           COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_foreign_compare.py ${DEMFEM_EXE}
+                   ${CMAKE_CURRENT_SOURCE_DIR}/small_staggered_fem.json
+                   ${CMAKE_CURRENT_BINARY_DIR}/foreign)
+  set_tests_properties(app.compare_stage app.report_renders_in_chromium app.foreign_compare
+                       PROPERTIES TIMEOUT 180)
 endif()
 add_test(NAME app.unstable_is_reported
          COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_unstable.py ${DEMFEM_EXE}
@@ -38,6 +43,14 @@ if(TARGET demfem_power)
                    ${CMAKE_CURRENT_BINARY_DIR}/random_exact)
   set_tests_properties(app.random_exact_cells PROPERTIES TIMEOUT 120)
 endif()
+add_test(NAME app.imported_packings
+         COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_imported_packings.py ${DEMFEM_EXE}
+                 ${CMAKE_CURRENT_BINARY_DIR}/imported)
+set_tests_properties(app.imported_packings PROPERTIES TIMEOUT 120)
+add_test(NAME app.verdict
+         COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_verdict.py ${DEMFEM_EXE}
+                 ${CMAKE_CURRENT_BINARY_DIR}/verdict)
+set_tests_properties(app.verdict PROPERTIES TIMEOUT 120)
 add_test(NAME app.kill_leaves_no_partial_output
          COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_kill.py ${DEMFEM_EXE}
                  ${CMAKE_CURRENT_SOURCE_DIR}/kill_staggered.json)

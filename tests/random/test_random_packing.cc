@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -186,4 +187,49 @@ TEST(PackingStatistics, HandMadePacking) {
   EXPECT_NEAR(s.face_centre_fraction, 1.0 / 3.0, 1e-12);
   EXPECT_NEAR(s.face_cut_fraction, 1.0 / 3.0, 1e-12);
   EXPECT_DOUBLE_EQ(s.volume_diameter, 0.02);
+}
+
+// The paper specimen's sizes in a 0.12 m box (200 spheres), seed 20, leave one sphere without a
+// bond at the paper's gap tolerance 0.8 (so does the full specimen with seed 7: docs/packings.md,
+// "Rattlers"); settle_rattlers moves that sphere, and only it, into contact with the first
+// sphere on the line to its nearest neighbour.
+TEST(RandomPacking, SettleRattlersGivesEverySphereABondAndMovesOnlyRattlers) {
+  RandomPackingParameters p = paper_random_specimen();
+  p.box = Box{{0.12, 0.12, 0.12}};
+  p.sphere_count = 200;
+  p.seed = 20;
+  const Packing loose = random_packing(p);
+  const std::vector<int> before =
+      coordination(find_bonds(loose, p.bond_gap_tolerance), loose.size());
+  std::vector<std::size_t> rattlers;
+  for (std::size_t i = 0; i < loose.size(); ++i)
+    if (before[i] == 0) rattlers.push_back(i);
+  ASSERT_FALSE(rattlers.empty());  // the case this test is about
+  p.settle_rattlers = true;
+  RandomPackingReport report;
+  const Packing settled = random_packing(p, &report);
+  EXPECT_EQ(report.settled_rattlers, int(rattlers.size()));
+  const std::vector<int> after =
+      coordination(find_bonds(settled, p.bond_gap_tolerance), settled.size());
+  for (std::size_t i = 0; i < settled.size(); ++i) {
+    EXPECT_GT(after[i], 0) << "sphere " << i;
+    const bool rattler = std::find(rattlers.begin(), rattlers.end(), i) != rattlers.end();
+    if (!rattler) {
+      EXPECT_EQ(settled.position[i].x, loose.position[i].x);
+      EXPECT_EQ(settled.position[i].z, loose.position[i].z);
+    }
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_GE(settled.position[i][k], 0.0);
+      EXPECT_LE(settled.position[i][k], p.box.size[k]);
+    }
+  }
+  // Touching, not overlapping: the moved sphere's smallest gap is zero to round-off.
+  for (std::size_t i : rattlers) {
+    double smallest = INFINITY;
+    for (std::size_t k = 0; k < settled.size(); ++k)
+      if (k != i)
+        smallest = std::min(smallest, norm(settled.position[k] - settled.position[i]) -
+                                          settled.radius[k] - settled.radius[i]);
+    EXPECT_NEAR(smallest, 0.0, 1e-12);
+  }
 }
