@@ -137,5 +137,6 @@ np.savez(result_path + ".forces.npz", normal=normal, tangential=tangential,
 json.dump({"steps": steps, "wall_seconds": wall, "bonds": matched,
            "bond_steps_per_second": steps * matched / wall, "E_macro": E_macro, "strain": eps,
            "unbalanced": unbalanced(), "rest_force": rest_force,
+           "reaction": 0.5 * (force_top + force_bottom),
            "yade_threads": O.numThreads}, open(result_path, "w"), indent=1)
 print(f"yade: {steps} steps, {matched} bonds, {wall:.2f} s, E_macro {E_macro:.6g} Pa")
