@@ -258,15 +258,16 @@ def static_jobs(args):
 
 
 def static_table(results, static_rows):
-    lines = ["| run | fixed point | E | ν diag | ν faces | leading eigenvalues of the lagged update "
-             "| min \|1 − λ\| | gain (power iteration) |", "|---|---|---|---|---|---|---|---|"]
+    lines = ["| run | fixed point | E | ν diag | ν bonds | ν faces | leading eigenvalues of the "
+             "lagged update | min \|1 − λ\| | gain (power iteration) |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for key, label, _, _ in static_rows:
         s = results.get(("static", key))
         if s is None:
             continue
         d = s.get("dem", {})
         if s.get("error"):
-            lines.append(f"| {label} | error: {s['error']} | | | | | | |")
+            lines.append(f"| {label} | error: {s['error']} | | | | | | | |")
             continue
         spec = d.get("spectrum") or []
         values = ", ".join(
@@ -277,7 +278,8 @@ def static_table(results, static_rows):
         margin = d.get("fixed_point_margin")
         gain = d.get("feedback_gain")
         lines.append(f"| {label} | {found} | {pct(d.get('E_error'))} | "
-                     f"{pct(d.get('nu_diagonal_error'))} | {pct(d.get('nu_faces_error'))} | "
+                     f"{pct(d.get('nu_diagonal_error'))} | {pct(d.get('nu_bonds_error'))} | "
+                     f"{pct(d.get('nu_faces_error'))} | "
                      f"{values} | {'—' if margin is None else f'{margin:.3g}'} | "
                      f"{'—' if gain is None else f'{gain:.4f}'} |")
     return lines
@@ -419,6 +421,8 @@ def main():
     ap.add_argument("--only", nargs="*",
                     default=["static"] + list(CELLS) + [k for k, _, _ in SPECIMENS])
     ap.add_argument("--reuse", action="store_true")
+    ap.add_argument("--no-run", action="store_true",
+                    help="write the report from the runs that exist; list the others as not run")
     args = ap.parse_args()
     start = time.time()
     jobs = [j for cell in args.only if cell != "static" for j in jobs_for(cell, args)]
@@ -427,12 +431,13 @@ def main():
     results = {}
     todo = []
     for key, label, scene, out in jobs:
-        if args.reuse and os.path.exists(os.path.join(out, "summary.json")):
+        if (args.reuse or args.no_run) and os.path.exists(os.path.join(out, "summary.json")):
             s = json.load(open(os.path.join(out, "summary.json")))
             s["wall"] = s.get("dem", {}).get("wall_seconds", 0)
             results[key] = s
-        else:
+        elif not args.no_run:
             todo.append((key, label, scene, out))
+    missing = [(key, label) for key, label, _, _ in jobs if key not in results and args.no_run]
 
     def one(job):
         key, label, scene, out = job
@@ -442,15 +447,15 @@ def main():
         for key, s in pool.map(one, todo):
             results[key] = s
     rows = [row_of(key[0], key[1], label, results[key]) for key, label, _, _ in jobs
-            if key[0] != "static"]
-    write(rows, args, results)
+            if key[0] != "static" and key in results]
+    write(rows, args, results, missing)
     print(f"paper_readings: {len(todo)} runs in {(time.time() - start) / 60:.1f} min",
           file=sys.stderr)
 
 
-def write(rows, args, results):
+def write(rows, args, results, missing=()):
     with open(args.out + ".csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
+        w = csv.DictWriter(f, fieldnames=list(rows[0].keys()) if rows else ["cell"])
         w.writeheader()
         w.writerows(rows)
     commits = sorted({r["commit"] for r in rows if r["commit"]})
@@ -489,8 +494,11 @@ def write(rows, args, results):
                   "49² interior columns of d², 196 side columns of 0.402 d² (exact d²/2), 4 edge "
                   "columns of 50/(48/0.402 + 2/0.594) d² (exact d²/4): Σ = 2481.4 d² against "
                   "2500 d², E −0.74 %. The runs: standard law E "
-                  f"{pct(skin[0]['dem'].get('E_error'))}, improved law E "
-                  f"{pct(skin[1]['dem'].get('E_error'))} (the paper: −0.6 % for both; demfem's "
+                  f"{100 * skin[0]['dem']['E_error']:+.2f} %, improved law " +
+                  (f"E {100 * skin[1]['dem']['E_error']:+.2f} %" if skin[1]["dem"].get("converged")
+                   else "not measured (its fixed point stagnates at a relative residual of "
+                   f"{skin[1]['dem'].get('static_residual'):.1e}, above the 1e-6 asked)") +
+                  " (the paper: −0.6 % for both; demfem's "
                   "mirror completion gives the exact faces and E 0.0 %).", ""]
     labels = {r[0] for r in CHOICES}
     lines += ["## The choices", "", "| choice | the authors' value | demfem's | docs/kratos-reading.md |",
@@ -524,6 +532,10 @@ def write(rows, args, results):
             lines += [f"### {label}", "",
                       f"{first['spheres']} spheres, coordination {first['coordination']:.2f}." if
                       first["spheres"] else "", ""] + table(sel, k) + [""] + verdict(sel, k) + [""]
+    if missing:
+        lines += ["## Not run", "", "These rows of the design were not run for this report "
+                  "(`--no-run`): " + "; ".join(f"{cell} {key} ({label})" for (cell, key), label
+                                                  in missing) + ".", ""]
     with open(args.out + ".md", "w") as f:
         f.write("\n".join(lines) + "\n")
     print(f"wrote {args.out}.md and {args.out}.csv", file=sys.stderr)
