@@ -237,7 +237,8 @@ int compare_foreign(const std::string& result, const std::string& scene_path,
   ctx.scene = read_scene(scene_path);
   if (fs::exists(out_dir) && !fs::is_directory(out_dir))
     throw InputError("--out", out_dir + " exists and is not a directory");
-  StagedOutput staged(out_dir, mpi);
+  check_output_directory(out_dir, {result, scene_path});
+  StagedOutput staged(out_dir, mpi, "run");
   ctx.out_dir = staged.dir();
   json summary = compare_foreign_result(ctx, result);
   summary["verdict"] = make_verdict(ctx.scene, summary);
@@ -591,7 +592,8 @@ int main(int argc, char** argv) {
                    "with --scene and --out")
       ->excludes(compare_dir);
   compare_cmd->add_option("--scene", scene, "with --dem: the scene the result was run on");
-  compare_cmd->add_option("--out", out, "with --dem: output directory")->capture_default_str();
+  out_options.push_back(
+      compare_cmd->add_option("--out", out, "with --dem: output directory (default out/<result>)"));
   compare_cmd->add_flag("--fail-on-verdict", fail_on_verdict,
                         "exit status 6 when the verdict fails (docs/cli.md)");
   auto* report_cmd = app.add_subcommand(
@@ -646,7 +648,8 @@ int main(int argc, char** argv) {
     if (*sweep_cmd)
       return run_sweep(sweep_file, output_path(default_output(out, sweep_file)).string(), mpi);
     if (*compare_cmd && !foreign_result.empty())
-      return compare_foreign(foreign_result, scene, out, mpi, fail_on_verdict);
+      return compare_foreign(foreign_result, scene, default_output(out, foreign_result), mpi,
+                             fail_on_verdict);
     if (*compare_cmd && run_dir.empty())
       throw InputError("compare", "give a run directory, or --dem FILE --scene SCENE");
     if (*compare_cmd)
