@@ -30,6 +30,8 @@ void check_numeric_range(const Scene& s) {
       {"time step sqrt(density / E) d (s)", std::sqrt(rho / E) * d},
   };
   for (const Scale& c : scales) {
+    // A packing file that gives the box as well: its size, and so d, is known only once read.
+    if (!(d > 0) && &c != &scales.front()) continue;
     const double a = std::abs(c.value);
     if (a == 0 && rho == 0) continue;  // no mass (a static solve): mass and time step unused
     if (a >= 1e-150 && a <= 1e150) continue;

@@ -117,6 +117,7 @@ bool has_output_marker(const std::string& dir) {
 
 void check_run_directory(const std::string& dir) {
   std::error_code ec;
+  if (!fs::exists(dir, ec)) throw FileError(dir + ": no such run directory (nothing there)");
   if (!fs::is_directory(dir, ec)) throw FileError(dir + " is not a directory");
   if (!has_output_marker(dir))
     throw FileError(dir + " is not a run directory demfem wrote (no " +

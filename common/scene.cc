@@ -122,7 +122,7 @@ Scene parse_scene(const nlohmann::json& json, const std::string& source_path) {
   JsonReader root(json, "");
   // Unknown top-level keys first: a misspelt section must not read as a missing one.
   JsonReader(json, "").finish({"name", "description", "specimen", "packing", "material", "dem",
-                               "load", "measure", "fem", "output", "limits"});
+                               "load", "measure", "fem", "verdict", "output", "limits"});
   s.name = root.text("name", std::filesystem::path(source_path).stem().string());
   root.text("description", "");
 
@@ -145,9 +145,9 @@ Scene parse_scene(const nlohmann::json& json, const std::string& source_path) {
         JsonReader::require(size[k] > 0, r.key_path("size"),
                             "every side must be > 0, got " + format_value(size[k]));
         // Volumes (side^3), areas and stresses must stay normal doubles: no denormal or huge box.
-        JsonReader::require(size[k] >= 1e-100 && size[k] <= 1e100, r.key_path("size"),
-                            "every side must lie in [1e-100, 1e100] m, got " +
-                                format_value(size[k]));
+        JsonReader::require(
+            size[k] >= 1e-100 && size[k] <= 1e100, r.key_path("size"),
+            "every side must lie in [1e-100, 1e100] m, got " + format_value(size[k]));
         s.specimen.size[k] = size[k];
       }
     }

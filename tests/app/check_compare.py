@@ -75,7 +75,7 @@ dem_only = out + "_dem_only"
 shutil.rmtree(dem_only, ignore_errors=True)
 subprocess.run([exe, "dem", scene, "--out", dem_only, "--quiet"], check=True,
                stdout=subprocess.DEVNULL)
-for target, word in [(dem_only, "fem"), (out + "_missing", "summary.json")]:
+for target, word in [(dem_only, "fem"), (out + "_missing", "no such run directory")]:
     res = subprocess.run([exe, "compare", target], capture_output=True, text=True)
     assert res.returncode == 3, (target, res.returncode, res.stderr)
     lines = res.stderr.strip().splitlines()
