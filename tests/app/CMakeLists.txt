@@ -1,6 +1,16 @@
 # End-to-end tests of the demfem executable: bad input, outputs read by a real reader.
 set(DEMFEM_EXE $<TARGET_FILE:demfem>)
 set(PY /usr/bin/python3)
+# What this build holds, for the checks that need an optional stage (a build without deal.II or
+# CGAL, as scripts/sanitize makes, skips those cases by name and says so).
+set(DEMFEM_BUILT_WITH "")
+if(TARGET demfem_fem)
+  list(APPEND DEMFEM_BUILT_WITH fem)
+endif()
+if(TARGET demfem_power)
+  list(APPEND DEMFEM_BUILT_WITH cgal)
+endif()
+string(REPLACE ";" "," DEMFEM_BUILT_WITH "${DEMFEM_BUILT_WITH}")
 
 add_test(NAME app.bad_input_corpus
          COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_bad_input.py ${DEMFEM_EXE}
@@ -51,7 +61,8 @@ endif()
 add_test(NAME app.imported_packings
          COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_imported_packings.py ${DEMFEM_EXE}
                  ${CMAKE_CURRENT_BINARY_DIR}/imported)
-set_tests_properties(app.imported_packings PROPERTIES TIMEOUT 120)
+set_tests_properties(app.imported_packings PROPERTIES TIMEOUT 120
+                     ENVIRONMENT "DEMFEM_BUILT_WITH=${DEMFEM_BUILT_WITH}")
 add_test(NAME app.verdict
          COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_verdict.py ${DEMFEM_EXE}
                  ${CMAKE_CURRENT_BINARY_DIR}/verdict)
@@ -78,7 +89,8 @@ add_test(NAME app.checkpoint_tamper_refused
 set_tests_properties(app.checkpoint_tamper_refused PROPERTIES TIMEOUT 300)
 add_test(NAME app.hostile_input_classes
          COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_hostile_input.py ${DEMFEM_EXE})
-set_tests_properties(app.hostile_input_classes PROPERTIES TIMEOUT 300)
+set_tests_properties(app.hostile_input_classes PROPERTIES TIMEOUT 300
+                     ENVIRONMENT "DEMFEM_BUILT_WITH=${DEMFEM_BUILT_WITH}")
 if(TARGET demfem_fem AND TARGET demfem_power)
   add_test(NAME app.interrupt_every_stage
            COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_interrupt_stages.py ${DEMFEM_EXE}

@@ -14,6 +14,7 @@ import h5py
 import numpy as np
 
 exe = sys.argv[1]
+BUILT_WITH = set(filter(None, os.environ.get("DEMFEM_BUILT_WITH", "fem,cgal").split(",")))
 failures = 0
 BASE = {"specimen": {"size": [0.06, 0.06, 0.06]},
         "packing": {"kind": "staggered", "diameter": 0.02},
@@ -145,9 +146,12 @@ with tempfile.TemporaryDirectory() as tmp:
     check("explicit random count 1e11", write("count.json", scene_with(
         packing={"kind": "random", "diameter": 0.02, "count": 100000000000})), 2,
           ["packing.count"])
-    check("fem.initial_refinement = 8", write("fem8.json", scene_with(
-        fem={"enabled": True, "initial_refinement": 8})), 2,
-          ["fem.initial_refinement", "degrees of freedom"])
+    if "fem" in BUILT_WITH:
+        check("fem.initial_refinement = 8", write("fem8.json", scene_with(
+            fem={"enabled": True, "initial_refinement": 8})), 2,
+              ["fem.initial_refinement", "degrees of freedom"])
+    else:
+        print("skip fem.initial_refinement = 8: this build has no deal.II")
     check("limits.memory_gib below the estimate", write("limit.json", scene_with(
         limits={"memory_gib": 1e-6})), 2, ["packing.diameter", "limits.memory_gib"])
     check("packing command: too many spheres", write("many_pack.json", scene_with(

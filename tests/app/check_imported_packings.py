@@ -62,7 +62,13 @@ def summary_of(name, dem, extra=None):
 
 MEASURES = ["E_macro", "E_error", "nu_diagonal", "nu_bonds", "nu_faces", "E_interior",
             "nu_interior"]
-for name, dem in [("alpha", {"area_model": "alpha"}), ("cells", {"area_model": "exact"})]:
+BUILT_WITH = set(filter(None, os.environ.get("DEMFEM_BUILT_WITH", "fem,cgal").split(",")))
+paths = [("alpha", {"area_model": "alpha"})]
+if "cgal" in BUILT_WITH:
+    paths.append(("cells", {"area_model": "exact"}))
+else:
+    print("skip cells: this build has no CGAL (the exact cells need compare/)")
+for name, dem in paths:
     s, p = summary_of(name, dem)
     if s is None:
         continue
