@@ -95,7 +95,7 @@ CostEstimate estimate_cost(const Scene& s, bool dem, bool areas, bool fem) {
   if (dem) e.dem_bytes = dem_bytes_per_sphere * e.spheres + dem_bytes_per_bond * e.bonds;
   if (areas) e.areas_bytes = areas_bytes_per_sphere * e.spheres;
 #ifdef DEMFEM_HAVE_FEM
-  if (fem && s.fem_enabled) {
+  if (fem && s.fem_enabled && s.load.kind != "pulse") {  // the bar's FEM: see docs/waves.md
     const fem::FemParameters p =
         fem::fem_parameters_from_json(s.fem, s.specimen.size, s.material.E, s.material.nu,
                                       s.load.strain, s.load.platens == "bonded");

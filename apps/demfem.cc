@@ -24,6 +24,7 @@
 #include "apps/foreign_compare.h"
 #include "apps/mpi_session.h"
 #include "apps/pipeline.h"
+#include "apps/wave_stage.h"
 #include "apps/sweep.h"
 #include "apps/verdict.h"
 #include "common/atomic_file.h"
@@ -301,6 +302,44 @@ void warn_about_rattlers(const json& r) {
                list.c_str());
 }
 
+// The struck bar's figures: the speeds against the continuum's, the energy, the signal errors.
+void print_wave_result(const json& summary) {
+  auto percent = [](const json& j, const char* key) {
+    if (!j.contains(key) || !j[key].is_number()) return std::string("n/a");
+    char text[32];
+    std::snprintf(text, sizeof text, "%+.2f %%", 100 * j[key].get<double>());
+    return std::string(text);
+  };
+  for (const char* model : {"dem", "fem"}) {
+    if (!summary.contains(model)) continue;
+    const json& d = summary[model];
+    if (!d.value("stable", true)) {
+      std::printf("%s: UNSTABLE at step %ld (%s)\n", model, d["unstable_step"].get<long>(),
+                  d["instability"].get<std::string>().c_str());
+      continue;
+    }
+    std::printf("%s: wave speed %s (front), %s (long-wave) against the continuum's; energy drift "
+                "after the pulse %s; %ld steps, %.2f s\n",
+                model, percent(d, "speed_error").c_str(), percent(d, "speed_long_wave_error").c_str(),
+                percent(d["energy"], "drift_after_pulse").c_str(), d["steps"].get<long>(),
+                d["wall_seconds"].get<double>());
+  }
+  if (summary.contains("compare")) {
+    const json& c = summary["compare"];
+    auto fraction = [&c](const char* key) {
+      if (!c.contains(key) || !c[key].is_number()) return std::string("n/a");
+      char text[32];
+      std::snprintf(text, sizeof text, "%.3g", c[key].get<double>());
+      return std::string(text);
+    };
+    std::printf("compare: station displacement L2 DEM-FEM %s, DEM-d'Alembert %s, "
+                "FEM-d'Alembert %s (worst station)\n",
+                fraction("displacement_l2_max").c_str(),
+                fraction("dem_exact_displacement_l2_max").c_str(),
+                fraction("fem_exact_displacement_l2_max").c_str());
+  }
+}
+
 int run_scene(const std::string& scene_path, const std::string& out_dir, Stages stages, bool quiet,
               const MpiSession& mpi, CheckpointOptions checkpoints = {}, bool print_result = true,
               bool fail_on_verdict = false) {
@@ -352,16 +391,26 @@ int run_scene(const std::string& scene_path, const std::string& out_dir, Stages 
     stop_here();
     if (stages.areas) summary["areas"] = run_areas_stage(ctx, packing);
     stop_here();
-    if (stages.dem) summary["dem"] = run_dem_stage(ctx, packing, std::move(bonds));
-    stop_here();
-    if (stages.fem) summary["fem"] = run_fem_stage(ctx, packing);
+    if (is_wave_scene(ctx.scene)) {
+      if (stages.dem) summary["dem"] = run_wave_dem_stage(ctx, packing, std::move(bonds));
+      stop_here();
+      if (stages.fem) summary["fem"] = run_wave_fem_stage(ctx);
+    } else {
+      if (stages.dem) summary["dem"] = run_dem_stage(ctx, packing, std::move(bonds));
+      stop_here();
+      if (stages.fem) summary["fem"] = run_fem_stage(ctx, packing);
+    }
   } catch (const InterruptedError& e) {
     // The FEM says where it stopped; the user needs to hear that the output is untouched.
     const std::string what = e.what();
     if (what.find(out_dir) != std::string::npos) throw;
     throw InterruptedError(what + "; nothing was moved into " + out_dir);
   }
-  if (stages.dem && stages.fem && mpi.rank() == 0 && summary["dem"].value("stable", false)) {
+  if (is_wave_scene(ctx.scene)) {
+    if (stages.dem && mpi.rank() == 0 && summary["dem"].value("stable", false))
+      summary["compare"] = run_wave_compare_stage(ctx.out_dir, ctx.scene);
+  } else if (stages.dem && stages.fem && mpi.rank() == 0 &&
+             summary["dem"].value("stable", false)) {
     // No dem.h5 (output.fields off, or a run stopped before its ramp ended): nothing to compare,
     // and that is said, not an error.
     if (fs::exists(ctx.out_dir + "/dem.h5"))
@@ -371,7 +420,8 @@ int run_scene(const std::string& scene_path, const std::string& out_dir, Stages 
                              "no dem.h5 (output.fields is false or the DEM stopped "
                              "before its ramp ended)"}};
   }
-  if (stages.dem) summary["verdict"] = make_verdict(ctx.scene, summary);
+  if (stages.dem && !is_wave_scene(ctx.scene))
+    summary["verdict"] = make_verdict(ctx.scene, summary);
   if (stop_requested) throw InterruptedError("interrupted; nothing was moved into " + out_dir);
   write_summary(ctx, summary);
   staged.commit();
@@ -379,7 +429,10 @@ int run_scene(const std::string& scene_path, const std::string& out_dir, Stages 
     std::error_code ec;
     fs::remove(ctx.checkpoint_path, ec);  // the result supersedes it
   }
-  if (mpi.rank() == 0 && print_result) {
+  if (mpi.rank() == 0 && print_result && is_wave_scene(ctx.scene)) {
+    print_wave_result(summary);
+    std::printf("wrote %s/summary.json\n", out_dir.c_str());
+  } else if (mpi.rank() == 0 && print_result) {
     if (summary.contains("dem")) {
       const json& d = summary["dem"];
       if (d.contains("note"))

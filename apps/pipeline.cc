@@ -1,4 +1,5 @@
 #include "apps/pipeline.h"
+#include "apps/wave_stage.h"
 
 #include <unistd.h>
 #ifdef _OPENMP
@@ -204,8 +205,9 @@ dem::BondList bonded_packing(const Scene& scene, dem::Packing& packing, json* ra
 }
 
 void validate_run_inputs(const Scene& scene) {
+  if (is_wave_scene(scene)) wave_setup(scene);  // the struck bar's keys, its fem section too
 #ifdef DEMFEM_HAVE_FEM
-  if (scene.fem_enabled)
+  if (scene.fem_enabled && !is_wave_scene(scene))
     fem::fem_parameters_from_json(scene.fem, scene.specimen.size, scene.material.E,
                                   scene.material.nu, scene.load.strain,
                                   scene.load.platens == "bonded");
@@ -529,6 +531,8 @@ dem::ModelOptions model_options(const Scene& scene) {
   return mo;
 }
 
+}  // namespace
+
 // The specimen the DEM solves: areas, stiffnesses, masses, platens and the law's components.
 dem::UcsModel dem_model(const RunContext& ctx, const dem::Packing& packing, dem::BondList bonds,
                         json& j) {
@@ -571,6 +575,8 @@ dem::UcsModel dem_model(const RunContext& ctx, const dem::Packing& packing, dem:
   j["stress_donors"] = model.donor_spheres.size();
   return model;
 }
+
+namespace {
 
 // The static fixed point (dem.solver = static). Returns why nothing can be measured, or "".
 std::string solve_static(const RunContext& ctx, const dem::UcsModel& model, dem::DemState& state,

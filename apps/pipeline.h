@@ -8,6 +8,7 @@
 #include "common/scene.h"
 #include "dem/bonds.h"
 #include "dem/packing.h"
+#include "dem/ucs_model.h"
 
 namespace demfem {
 
@@ -44,6 +45,11 @@ void apply_packing_box(Scene& scene, const dem::Packing& packing);
 // several pieces, reaching both platens.
 dem::BondList bonded_packing(const Scene& scene, dem::Packing& packing,
                              nlohmann::json* rattlers = nullptr);
+
+// The specimen the DEM solves (areas, stiffnesses, masses, platens, the law's components) from
+// the scene's dem section; records what it built in `dem_summary`.
+dem::UcsModel dem_model(const RunContext& ctx, const dem::Packing& packing, dem::BondList bonds,
+                        nlohmann::json& dem_summary);
 
 // Stages; each returns its part of summary.json and writes its files into ctx.out_dir.
 nlohmann::json run_packing_stage(const RunContext& ctx, const dem::Packing& packing);

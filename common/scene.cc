@@ -115,6 +115,50 @@ const std::vector<VerdictFigure>& verdict_figures() {
   return figures;
 }
 
+namespace {
+
+// load.kind = pulse: the struck bar's keys (docs/waves.md). What needs the box (stations inside
+// it) is checked once the box is known (validate_run_inputs).
+void read_pulse(JsonReader& r, Scene& s) {
+  Scene::Load& l = s.load;
+  l.direction = r.choice("direction", {"axial", "transverse"}, "axial");
+  l.constraint = r.choice("constraint", {"one_dimensional", "free_sides"}, "one_dimensional");
+  JsonReader::require(!(l.constraint == "free_sides" && l.direction == "transverse"),
+                      r.key_path("constraint"),
+                      "\"free_sides\" carries only an axial pulse (a transverse pulse on a free "
+                      "bar is a bending wave, not an S wave)");
+  JsonReader::require(!(r.has("duration") && r.has("length")), r.key_path("duration"),
+                      "give the pulse's duration or its length, not both");
+  l.duration = r.number("duration", 0.0);
+  l.length = r.number("length", 0.0);
+  if (r.has("duration"))
+    JsonReader::require(l.duration > 0, r.key_path("duration"),
+                        "must be > 0 s, got " + format_value(l.duration));
+  if (r.has("length"))
+    JsonReader::require(l.length > 0, r.key_path("length"),
+                        "must be > 0 m, got " + format_value(l.length));
+  l.end_time = r.number("end_time", 0.0);
+  if (r.has("end_time"))
+    JsonReader::require(l.end_time > 0, r.key_path("end_time"),
+                        "must be > 0 s, got " + format_value(l.end_time));
+  if (r.has("stations")) {
+    const nlohmann::json& a = r.raw("stations");
+    JsonReader::require(a.is_array() && !a.empty(), r.key_path("stations"),
+                        "must be a non-empty array of heights (m), got " + a.dump());
+    for (std::size_t k = 0; k < a.size(); ++k) {
+      JsonReader::require(a[k].is_number(), r.key_path("stations") + "[" + std::to_string(k) + "]",
+                          "must be a height in m, got " + a[k].dump());
+      l.stations.push_back(a[k].get<double>());
+    }
+  }
+  l.record_interval = r.number("record_interval", 0.0);
+  if (r.has("record_interval"))
+    JsonReader::require(l.record_interval > 0, r.key_path("record_interval"),
+                        "must be > 0 s, got " + format_value(l.record_interval));
+}
+
+}  // namespace
+
 Scene parse_scene(const nlohmann::json& json, const std::string& source_path) {
   Scene s;
   s.source_path = source_path;
@@ -370,11 +414,12 @@ Scene parse_scene(const nlohmann::json& json, const std::string& source_path) {
 
   {
     JsonReader r = root.child("load");
-    s.load.kind = r.choice("kind", {"ucs"}, "ucs");
+    s.load.kind = r.choice("kind", {"ucs", "pulse"}, "ucs");
     s.load.platens = r.choice("platens", {"frictionless", "bonded"}, "frictionless");
     s.load.strain = r.number("strain", 1e-4);
     JsonReader::require(s.load.strain > 0 && s.load.strain < 1, r.key_path("strain"),
                         "must be in (0, 1), got " + format_value(s.load.strain));
+    if (s.load.kind == "pulse") read_pulse(r, s);
     r.finish();
   }
   {

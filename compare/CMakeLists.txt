@@ -1,5 +1,5 @@
 # ---- demfem_compare: DEM against FEM at the sphere centres (no deal.II, no CGAL). ----
-add_library(demfem_compare STATIC field_comparison.cc)
+add_library(demfem_compare STATIC field_comparison.cc wave_signals.cc)
 target_include_directories(demfem_compare PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(demfem_compare PUBLIC demfem_dem demfem_common PRIVATE demfem_h5)
 target_compile_options(demfem_compare PRIVATE ${DEMFEM_WARNINGS})

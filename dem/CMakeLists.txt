@@ -1,5 +1,5 @@
 # The DEM library. Must not depend on deal.II or CGAL.
-add_library(demfem_dem STATIC packing.cc bonds.cc random_packing.cc rattlers.cc area_models.cc ucs_model.cc bond_kernel.cc arnoldi.cc explicit_solver.cc stability.cc static_solver.cc multigrid.cc measure.cc)
+add_library(demfem_dem STATIC packing.cc bonds.cc random_packing.cc rattlers.cc area_models.cc ucs_model.cc bond_kernel.cc arnoldi.cc explicit_solver.cc stability.cc static_solver.cc multigrid.cc measure.cc wave_solver.cc)
 target_include_directories(demfem_dem PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_options(demfem_dem PRIVATE ${DEMFEM_WARNINGS})
 if(OpenMP_CXX_FOUND)
