@@ -48,7 +48,8 @@ std::vector<double> total_energy(const WaveHistories& h) {
 
 // After the pulse the driver is still: kinetic + elastic must stay what the driver put in.
 // drift: the largest change of the total after the pulse, over the total at its end; balance:
-// the largest |total − work| over the final work, over the whole run.
+// the largest |total − work| after the pulse, over the work (during the pulse the two differ by
+// the half-step offset of leapfrog's kinetic energy).
 json energy_summary(const WaveHistories& h, const WavePulse& pulse) {
   if (h.time.empty()) return json::object();
   const std::vector<double> e = total_energy(h);
@@ -58,13 +59,13 @@ json energy_summary(const WaveHistories& h, const WavePulse& pulse) {
   double drift = 0, balance = 0;
   if (end < e.size())
     for (std::size_t n = end; n < e.size(); ++n) drift = std::max(drift, std::abs(e[n] - e[end]));
-  for (std::size_t n = 0; n < e.size(); ++n)
+  for (std::size_t n = end; n < e.size(); ++n)
     balance = std::max(balance, std::abs(e[n] - h.boundary_work[n]));
   json j;
   j["work"] = work;
   j["final_total"] = e.back();
   j["drift_after_pulse"] = end < e.size() && e[end] > 0 ? finite_or_null(drift / e[end]) : json();
-  j["balance_error"] = work > 0 ? finite_or_null(balance / work) : json();
+  j["balance_error"] = work > 0 && end < e.size() ? finite_or_null(balance / work) : json();
   return j;
 }
 

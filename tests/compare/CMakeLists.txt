@@ -1,6 +1,6 @@
 # Tests of compare/: the field comparison always, the exact power-diagram areas when demfem_power
 # was configured.
-add_executable(field_comparison_tests test_field_comparison.cc)
+add_executable(field_comparison_tests test_field_comparison.cc test_wave_signals.cc)
 target_link_libraries(field_comparison_tests PRIVATE demfem_compare GTest::gtest_main)
 target_compile_options(field_comparison_tests PRIVATE ${DEMFEM_WARNINGS})
 gtest_discover_tests(field_comparison_tests DISCOVERY_TIMEOUT 60)
