@@ -245,6 +245,11 @@ json run_wave_dem_stage(const RunContext& ctx, const dem::Packing& packing, dem:
                   r.elastic_energy, r.boundary_work};
   if (ctx.mpi_rank == 0) write_wave_histories(ctx.out_dir + "/dem_wave.h5", h, w, "dem");
   j["mass"] = s.dem.mass;
+  // The model's mass against the continuum's ρ V_box: 1 − porosity for the sphere mass, about 1
+  // for Eq. 11's (Appendix B): the speed scales with its inverse square root.
+  double total_mass = 0;
+  for (double m : model.mass) total_mass += m;
+  j["mass_ratio"] = total_mass / (s.material.density * model.packing.box.volume());
   j["driven_spheres"] = r.driven_spheres;
   j["station_spheres"] = r.station_spheres;
   j["time_step"] = r.time_step;

@@ -121,6 +121,8 @@ namespace {
 // it) is checked once the box is known (validate_run_inputs).
 void read_pulse(JsonReader& r, Scene& s) {
   Scene::Load& l = s.load;
+  JsonReader::require(!r.has("platens"), r.key_path("platens"),
+                      "a struck bar has no platens: its end z = 0 follows the pulse");
   l.direction = r.choice("direction", {"axial", "transverse"}, "axial");
   l.constraint = r.choice("constraint", {"one_dimensional", "free_sides"}, "one_dimensional");
   JsonReader::require(!(l.constraint == "free_sides" && l.direction == "transverse"),

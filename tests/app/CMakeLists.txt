@@ -63,6 +63,11 @@ add_test(NAME app.imported_packings
                  ${CMAKE_CURRENT_BINARY_DIR}/imported)
 set_tests_properties(app.imported_packings PROPERTIES TIMEOUT 120
                      ENVIRONMENT "DEMFEM_BUILT_WITH=${DEMFEM_BUILT_WITH}")
+add_test(NAME app.waves
+         COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_waves.py ${DEMFEM_EXE}
+                 ${CMAKE_CURRENT_BINARY_DIR}/waves)
+set_tests_properties(app.waves PROPERTIES TIMEOUT 180
+                     ENVIRONMENT "DEMFEM_BUILT_WITH=${DEMFEM_BUILT_WITH}")
 add_test(NAME app.verdict
          COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_verdict.py ${DEMFEM_EXE}
                  ${CMAKE_CURRENT_BINARY_DIR}/verdict)
