@@ -715,11 +715,145 @@ def section_reproduce(doc, run):
 
 
 # ----------------------------------------------------------------------------------------------
+# The struck bar (load.kind = pulse, docs/waves.md)
+
+def read_wave_histories(path):
+    """dem_wave.h5 / fem_wave.h5 as a dict of arrays, or None where the file is absent."""
+    if not os.path.exists(path):
+        return None
+    try:
+        with h5py.File(path, "r") as f:
+            return {k: f[k][:] for k in ("time", "stations/z", "stations/displacement",
+                                          "stations/velocity", "energy/kinetic",
+                                          "energy/elastic", "energy/boundary_work")}
+    except (OSError, KeyError) as e:
+        raise ReportError(f"{path}: {e}")
+
+
+def dalembert(t, z, T, v_peak, c, L):
+    """common/struck_bar.h's exact bar: the incident wave and its images."""
+    def U(s):
+        s = np.clip(s, 0, T)
+        return v_peak * (0.5 * s - T / (4 * np.pi) * np.sin(2 * np.pi * s / T))
+    u, sign, m = np.zeros_like(t), 1.0, 0
+    while 2 * m * L + z < c * t.max():
+        u += sign * (U(t - (2 * m * L + z) / c) + U(t - (2 * (m + 1) * L - z) / c))
+        sign, m = -sign, m + 1
+    return u
+
+
+def figure_wave_histories(run, dem, fem):
+    d = run.dem
+    pulse = d["pulse"]
+    exact = pulse["constraint"] == "one_dimensional"
+    fig, ax = plt.subplots(figsize=(WIDTH_IN, 0.55 * WIDTH_IN))
+    for k, z in enumerate(dem["stations/z"]):
+        colour = f"C{k % 10}"
+        ax.plot(1e3 * dem["time"], 1e6 * dem["stations/displacement"][k], color=colour, lw=1.2,
+                label=f"DEM z = {z:.2f} m" if k == 0 else None)
+        if fem is not None:
+            ax.plot(1e3 * fem["time"], 1e6 * fem["stations/displacement"][k], "--",
+                    color=colour, lw=1, label="FEM" if k == 0 else None)
+        if exact:
+            ax.plot(1e3 * dem["time"], 1e6 * dalembert(dem["time"], z, pulse["duration"],
+                                                        pulse["peak_velocity"],
+                                                        d["continuum_speed"], run.box[2]),
+                    ":", color="k", lw=0.8, label="d'Alembert" if k == 0 else None)
+    ax.set_xlabel("time, ms")
+    ax.set_ylabel("displacement, µm")
+    ax.legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    save(fig, run, "wave_histories.png")
+    return ("wave_histories.png", "station histories",
+            "Displacement histories at the stations (the pulse's component; one colour a "
+            "station, nearest the struck end first): DEM solid, FEM dashed"
+            + (", d'Alembert dotted" if exact else "") + f". {run.caption_tail}")
+
+
+def figure_wave_energy(run, dem):
+    fig, ax = plt.subplots(figsize=(WIDTH_IN, 0.45 * WIDTH_IN))
+    t = 1e3 * dem["time"]
+    ax.plot(t, dem["energy/kinetic"], label="kinetic")
+    ax.plot(t, dem["energy/elastic"], label="elastic")
+    ax.plot(t, dem["energy/kinetic"] + dem["energy/elastic"], label="total", lw=1.5)
+    ax.plot(t, dem["energy/boundary_work"], "--", color="k", lw=0.8, label="driver's work")
+    ax.set_xlabel("time, ms")
+    ax.set_ylabel("energy, J")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    save(fig, run, "wave_energy.png")
+    return ("wave_energy.png", "DEM energy",
+            "The DEM's energy: after the pulse the total of an undamped, conservative model "
+            f"stays at the driver's work. {run.caption_tail}")
+
+
+def wave_report(run):
+    doc = Document()
+    name = run.scene.get("name") or os.path.basename(os.path.normpath(run.path))
+    doc.heading(1, f"Wave verification: {name}")
+    if run.scene.get("description"):
+        doc.para(run.scene["description"])
+    d, f, c = run.dem or {}, run.fem or {}, run.cmp or {}
+    if run.dem and not run.dem_stable:
+        doc.warning(f"The DEM run became unstable at step {d.get('unstable_step', '?')} "
+                    f"({d.get('instability', '')}): no wave speed is reported for it.")
+    pulse = d.get("pulse", {})
+    rows = [("scene file", f"`{run.scene_file}` (commit {run.commit})"),
+            ("material", f"E = {val(run.E, 'Pa')}, ν = {val(run.nu)}, ρ = "
+             f"{val(run.scene['material'].get('density', 2500), 'kg/m³')}"),
+            ("bar", " × ".join(val(v) for v in run.box) + " m"),
+            ("pulse", f"{pulse.get('direction', '—')}, {pulse.get('constraint', '—')}, "
+             f"T = {val(pulse.get('duration'), 's')}, length c T = {val(pulse.get('length'), 'm')}"
+             f" ({val(pulse.get('length_diameters'))} diameters)"),
+            ("DEM", f"{d.get('law', '—')} law, {d.get('mass', '—')} mass (mass / ρV = "
+             f"{val(d.get('mass_ratio'))}), {d.get('spheres', '—')} spheres, "
+             f"{d.get('steps', '—')} steps, {val(d.get('wall_seconds'), 's')}")]
+    if f:
+        rows.append(("FEM", f"Q{f.get('degree', '?')}, {f.get('dofs', '—')} DoFs, "
+                            f"{f.get('steps', '—')} steps, {val(f.get('wall_seconds'), 's')}"))
+    doc.table(("run", ""), rows, numeric_from=99)
+    doc.heading(2, "Wave speeds")
+    cs = d.get("continuum_speed")
+    speed_rows = [("continuum", val(cs, "m/s"), "", val(cs, "m/s"), "")]
+    for label, m in [("DEM", d), ("FEM", f)]:
+        if m and m.get("speed") is not None:
+            speed_rows.append((label, val(m.get("speed"), "m/s"), pct(m.get("speed_error")),
+                               val(m.get("speed_long_wave"), "m/s"),
+                               pct(m.get("speed_long_wave_error"))))
+    doc.table(("model", "front speed", "error", "long-wave speed", "error"), speed_rows)
+    doc.para("Front: the fitted slope of the half-peak arrivals; long-wave: the same through the "
+             "velocity centroids (docs/waves.md, \"Picking the arrivals\").")
+    en = d.get("energy") or {}
+    doc.heading(2, "Energy and signals")
+    sig = [("DEM energy drift after the pulse", pct(en.get("drift_after_pulse"))),
+           ("DEM total − work after the pulse, over the work", pct(en.get("balance_error")))]
+    for key, label in [("displacement_l2_max", "DEM–FEM displacement L2 (worst station)"),
+                       ("velocity_l2_max", "DEM–FEM velocity L2 (worst station)"),
+                       ("dem_exact_displacement_l2_max", "DEM–d'Alembert displacement L2"),
+                       ("fem_exact_displacement_l2_max", "FEM–d'Alembert displacement L2")]:
+        if c.get(key) is not None:
+            sig.append((label, f"{c[key]:.3g}"))
+    doc.table(("figure", "value"), sig)
+    doc.heading(2, "Figures")
+    dem_h = read_wave_histories(os.path.join(run.path, "dem_wave.h5"))
+    fem_h = read_wave_histories(os.path.join(run.path, "fem_wave.h5"))
+    if dem_h is not None and run.dem_stable:
+        doc.figure(*figure_wave_histories(run, dem_h, fem_h))
+        doc.figure(*figure_wave_energy(run, dem_h))
+    else:
+        doc.note("No DEM station histories to plot (the DEM did not run or became unstable).")
+    section_reproduce(doc, run)
+    write_report(doc, run.path, "report", f"Wave verification: {name}")
+
+
+# ----------------------------------------------------------------------------------------------
 
 def main(argv):
     if len(argv) != 2:
         raise ReportError("usage: make_report.py RUN_DIR")
     run = Run(argv[1])
+    if run.scene.get("load", {}).get("kind") == "pulse":
+        return wave_report(run)
     doc = Document()
     doc.heading(1, f"UCS verification: {run.scene.get('name') or os.path.basename(os.path.normpath(run.path))}")
     section_verdict(doc, run)
