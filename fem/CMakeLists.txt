@@ -7,15 +7,16 @@ if(NOT TARGET ${DEAL_II_TARGET_RELEASE})
 endif()
 set_target_properties(${DEAL_II_TARGET_RELEASE} PROPERTIES IMPORTED_GLOBAL TRUE)
 
-# Parameter parsing has no deal.II in it, so it is its own small library: apps/ can validate a
-# scene's `fem` section without pulling the solver in.
-add_library(demfem_fem_parameters STATIC parameters.cc)
+# Parameter parsing (and the wave bar's analytic half) has no deal.II in it, so it is its own
+# small library: apps/ can validate a scene's `fem` section without pulling the solver in.
+add_library(demfem_fem_parameters STATIC parameters.cc wave_parameters.cc)
 target_include_directories(demfem_fem_parameters PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(demfem_fem_parameters PUBLIC demfem_common nlohmann_json::nlohmann_json)
 target_compile_options(demfem_fem_parameters PRIVATE ${DEMFEM_WARNINGS})
 
-# ucs_gmg.cc (the matrix-free multigrid solver) is separate so that the two compile in parallel.
-add_library(demfem_fem STATIC ucs_fem.cc ucs_gmg.cc)
+# ucs_gmg.cc (the matrix-free multigrid solver) is separate so that the two compile in parallel;
+# wave_fem.cc is the elastodynamic bar (issue 18).
+add_library(demfem_fem STATIC ucs_fem.cc ucs_gmg.cc wave_fem.cc)
 target_include_directories(demfem_fem PUBLIC ${PROJECT_SOURCE_DIR})
 # deal.II's own flags and libraries; its headers (and Trilinos') as SYSTEM so they do not warn.
 # Always the optimised library: the debug one (deal.ii.g) is ten times slower and its assertions
