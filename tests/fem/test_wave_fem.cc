@@ -205,6 +205,42 @@ TEST(WaveBar, FreeSidesCarriesTheBarWave) {
   EXPECT_GT(wrong_speed.velocity, 5 * e.velocity);
 }
 
+// Q2 with the row-sum (here Simpson) lumped mass on the same node spacing as the Q1 coarse mesh
+// (h = 0.02, 2727 DoFs): measured displacement 2.8e-4, velocity 7.6e-3, about a tenth of Q1's.
+// Tolerances 1.4x the measured errors.
+TEST(WaveBar, QuadraticElementsAreMoreAccurate) {
+  auto p = bar(WaveDirection::axial, WaveConstraint::one_dimensional, 0.2);
+  p.degree = 2;
+  p.cell_size = 0.02;
+  const auto r = demfem::fem::run_wave_bar(p, "");
+  expect_well_formed(p, r);
+  const Errors e = relative_l2(p, r);
+  EXPECT_LT(e.displacement, 4e-4);
+  EXPECT_LT(e.velocity, 1.1e-2);
+}
+
+// A raised stop flag ends the run with InterruptedError on every rank, and no file is written.
+TEST(WaveBar, StopFlagInterrupts) {
+  int rank = 0, size = 1;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  MPI_Comm_size(MPI_COMM_WORLD, &size);
+  const std::string dir = ::testing::TempDir() + "demfem_wave_stop_np" + std::to_string(size);
+  if (rank == 0) {
+    ::mkdir(dir.c_str(), 0755);
+    std::remove((dir + "/fem_wave.h5").c_str());
+  }
+  MPI_Barrier(MPI_COMM_WORLD);
+  auto p = bar(WaveDirection::axial, WaveConstraint::one_dimensional, 0.2);
+  volatile int stop = rank == 0 ? 1 : 0;  // one rank sees the signal first
+  p.stop = &stop;
+  EXPECT_THROW(demfem::fem::run_wave_bar(p, dir), demfem::InterruptedError);
+  if (rank == 0) {
+    struct stat info;
+    EXPECT_NE(::stat((dir + "/fem_wave.h5").c_str(), &info), 0);
+  }
+  MPI_Barrier(MPI_COMM_WORLD);
+}
+
 TEST(WaveBar, WaveSpeedsByHand) {
   WaveBarParameters p;
   p.E = 1e9;
