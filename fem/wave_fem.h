@@ -83,8 +83,9 @@ struct WaveBarResult {
 
 // Runs the bar. Collective over MPI_COMM_WORLD, which the caller must have initialised (deal.II's
 // Utilities::MPI::MPI_InitFinalize, for p4est). Writes output_dir/fem_wave.h5 atomically (rank 0);
-// an empty output_dir writes nothing. Throws demfem::InputError (validate()) and
-// demfem::InterruptedError when `stop` is raised.
+// an empty output_dir writes nothing. Throws demfem::InputError (validate()),
+// demfem::InterruptedError when `stop` is raised (checked every 64 steps; nothing is written) and
+// demfem::SolverError if the lumped mass is not positive (cannot happen with Q1/Q2 on boxes).
 WaveBarResult run_wave_bar(const WaveBarParameters& parameters, const std::string& output_dir);
 
 // The analytic wave speed for the direction and constraint, m/s.
