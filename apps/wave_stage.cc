@@ -12,8 +12,7 @@
 #include "common/json_reader.h"
 #include "compare/wave_signals.h"
 #include "dem/wave_solver.h"
-#if defined(DEMFEM_HAVE_FEM) && __has_include("fem/wave_fem.h")
-#define DEMFEM_HAVE_FEM_WAVES 1
+#ifdef DEMFEM_HAVE_FEM
 #include "fem/wave_fem.h"
 #endif
 
@@ -94,6 +93,30 @@ WaveFemOptions wave_fem_options(const Scene& s) {
   return o;
 }
 
+#ifdef DEMFEM_HAVE_FEM
+// The deal.II bar of the scene: the same pulse, constraint and stations as the DEM's.
+fem::WaveBarParameters fem_wave_parameters(const Scene& s, const WaveSetup& w) {
+  const WaveFemOptions fo = wave_fem_options(s);
+  fem::WaveBarParameters p;
+  p.box = s.specimen.size;
+  p.E = s.material.E;
+  p.nu = s.material.nu;
+  p.density = s.material.density;
+  p.direction = w.direction;
+  p.constraint = w.constraint;
+  p.pulse = w.pulse;
+  p.end_time = w.end_time;
+  p.station_z = w.stations;
+  // A fortieth of the pulse's length: about 2 % in the velocity histories (docs/fem.md), so that
+  // the reference is not the larger error of a DEM-FEM comparison; a 1D bar is one cell across.
+  p.cell_size = fo.cell_size > 0 ? fo.cell_size : w.speed * w.pulse.duration / 40;
+  p.time_step_factor = fo.time_step_factor;
+  p.record_interval = w.record_interval;
+  p.degree = fo.degree;
+  return p;
+}
+#endif
+
 }  // namespace
 
 WaveSetup wave_setup(const Scene& s) {
@@ -134,7 +157,13 @@ WaveSetup wave_setup(const Scene& s) {
                          format_value(w.end_time) + " s");
   if (s.dem.platen_contact == "cells")
     throw InputError("dem.platen_contact", "\"cells\": a struck bar has no platens");
-  if (s.fem_enabled) wave_fem_options(s);
+  if (s.fem_enabled) {
+#ifdef DEMFEM_HAVE_FEM
+    fem::validate(fem_wave_parameters(s, w));  // the mesh's size too, before any output
+#else
+    throw InputError("fem", "this build has no FEM (deal.II) stage");
+#endif
+  }
   return w;
 }
 
@@ -279,25 +308,12 @@ json run_wave_dem_stage(const RunContext& ctx, const dem::Packing& packing, dem:
   return j;
 }
 
+
 json run_wave_fem_stage(const RunContext& ctx) {
-#ifdef DEMFEM_HAVE_FEM_WAVES
+#ifdef DEMFEM_HAVE_FEM
   const Scene& s = ctx.scene;
   const WaveSetup w = wave_setup(s);
-  const WaveFemOptions fo = wave_fem_options(s);
-  fem::WaveBarParameters p;
-  p.box = s.specimen.size;
-  p.E = s.material.E;
-  p.nu = s.material.nu;
-  p.density = s.material.density;
-  p.direction = w.direction;
-  p.constraint = w.constraint;
-  p.pulse = w.pulse;
-  p.end_time = w.end_time;
-  p.station_z = w.stations;
-  p.cell_size = fo.cell_size;
-  p.time_step_factor = fo.time_step_factor;
-  p.record_interval = w.record_interval;
-  p.degree = fo.degree;
+  fem::WaveBarParameters p = fem_wave_parameters(s, w);
   p.stop = ctx.stop;
   const fem::WaveBarResult r = fem::run_wave_bar(p, ctx.out_dir);
   WaveHistories h{r.time, w.stations, r.displacement, r.velocity, r.kinetic_energy,
@@ -308,7 +324,8 @@ json run_wave_fem_stage(const RunContext& ctx) {
   j["steps"] = r.steps;
   j["time_step"] = r.time_step;
   j["stable_time_step"] = r.stable_time_step;
-  j["degree"] = fo.degree;
+  j["degree"] = p.degree;
+  j["cell_size"] = r.cell_size;
   j["mpi_ranks"] = r.n_ranks;
   j["wall_seconds"] = r.wall_seconds;
   j.update(wave_speeds(h, w));

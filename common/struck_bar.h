@@ -4,7 +4,6 @@
 // three drive and judge the same bar (docs/waves.md).
 #pragma once
 
-#include <algorithm>
 #include <cmath>
 
 namespace demfem {
@@ -34,8 +33,10 @@ inline double pulse_velocity(const WavePulse& p, double t) {
 // U(t) = ∫₀ᵗ v: the driven end's displacement, held at peak · T / 2 once the pulse is over.
 inline double pulse_displacement(const WavePulse& p, double t) {
   constexpr double pi = 3.14159265358979323846;
-  const double T = p.duration, tc = std::clamp(t, 0.0, T);
-  return p.peak_velocity * (0.5 * tc - T / (4.0 * pi) * std::sin(2.0 * pi * tc / T));
+  const double T = p.duration;
+  if (t <= 0) return 0.0;
+  if (t >= T) return 0.5 * p.peak_velocity * T;
+  return p.peak_velocity * (0.5 * t - T / (4.0 * pi) * std::sin(2.0 * pi * t / T));
 }
 
 // The continuum's speed: √(M/ρ) with the P-wave modulus M = E (1 − ν) / ((1 + ν)(1 − 2ν))
