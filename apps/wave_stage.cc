@@ -218,22 +218,28 @@ WaveHistories read_wave_histories(const std::string& path) {
 }
 
 json wave_speeds(const WaveHistories& h, const WaveSetup& w) {
-  std::vector<double> half, centroid;
+  std::vector<double> half, peak, centroid;
   for (std::size_t k = 0; k < h.stations.size(); ++k) {
     const double window = first_arrival_window(w, h.stations[k]);
     half.push_back(compare::half_peak_arrival(h.time, h.velocity[k], window));
+    peak.push_back(compare::peak_arrival(h.time, h.velocity[k], window));
     centroid.push_back(compare::centroid_arrival(h.time, h.velocity[k], window));
   }
   const double speed = compare::fitted_speed(h.stations, half),
+               peak_speed = compare::fitted_speed(h.stations, peak),
                long_wave = compare::fitted_speed(h.stations, centroid);
   json j;
-  json a = json::array(), b = json::array();
+  json a = json::array(), b = json::array(), c = json::array();
   for (std::size_t k = 0; k < half.size(); ++k) {
     a.push_back(finite_or_null(half[k]));
     b.push_back(finite_or_null(centroid[k]));
+    c.push_back(finite_or_null(peak[k]));
   }
   j["arrival_half_peak"] = a;
   j["arrival_centroid"] = b;
+  j["arrival_peak"] = c;
+  j["speed_peak"] = finite_or_null(peak_speed);
+  j["speed_peak_error"] = finite_or_null(peak_speed / w.speed - 1);
   j["speed"] = finite_or_null(speed);
   j["speed_error"] = finite_or_null(speed / w.speed - 1);
   j["speed_long_wave"] = finite_or_null(long_wave);

@@ -40,6 +40,22 @@ double half_peak_arrival(const std::vector<double>& time, const std::vector<doub
   return signal.empty() || signal[0] < level ? std::nan("") : time[0];
 }
 
+double peak_arrival(const std::vector<double>& time, const std::vector<double>& signal,
+                    double window_end) {
+  check_lengths(time, signal);
+  std::size_t best = 0;
+  bool found = false;
+  for (std::size_t n = 0; n < time.size() && time[n] <= window_end; ++n)
+    if (signal[n] > 0 && (!found || signal[n] > signal[best])) best = n, found = true;
+  if (!found) return std::nan("");
+  if (best == 0 || best + 1 >= time.size() || time[best + 1] > window_end) return time[best];
+  // Vertex of the parabola through the three samples (uniform spacing assumed locally).
+  const double a = signal[best - 1], b = signal[best], c = signal[best + 1];
+  const double denominator = a - 2 * b + c;
+  const double shift = denominator < 0 ? 0.5 * (a - c) / denominator : 0.0;
+  return time[best] + shift * 0.5 * (time[best + 1] - time[best - 1]);
+}
+
 double centroid_arrival(const std::vector<double>& time, const std::vector<double>& signal,
                         double window_end) {
   check_lengths(time, signal);

@@ -14,6 +14,13 @@ namespace demfem::compare {
 double half_peak_arrival(const std::vector<double>& time, const std::vector<double>& signal,
                          double window_end);
 
+// The time of the signal's largest value within [0, window_end] (a parabola through the sample
+// and its neighbours). A dispersed pulse's peak travels near the group speed of its dominant
+// wavelengths, while its half-peak front keeps nearer the fastest (long) waves. NaN where the
+// signal has no positive peak.
+double peak_arrival(const std::vector<double>& time, const std::vector<double>& signal,
+                    double window_end);
+
 // ∫ t s dt / ∫ s dt over [0, window_end] (trapezoids): the centroid of a velocity pulse. For any
 // linear medium it moves at the long-wave group speed (the first moment of a transfer function is
 // its delay at zero frequency), whatever the pulse's length: the reference for the dispersion.

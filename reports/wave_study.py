@@ -43,8 +43,10 @@ LENGTHS = [2, 4, 8, 16, 32]  # pulse lengths in diameters (dispersion)
 TIME_STEP_FACTORS = [0.3, 0.15, 0.075]
 
 
-def scene_of(packing, law, mass, wave, length_d=10, bar_length=1.0, fem=True, dt_factor=None):
+def scene_of(packing, law, mass, wave, length_d=10, bar_length=1.0, fem=True, dt_factor=None,
+             dem=None):
     s = copy.deepcopy(BASE)
+    s["dem"].update(dem or {})
     s["packing"].update(dict(PACKINGS)[packing])
     s["dem"]["law"] = law
     s["dem"]["mass"] = mass
@@ -89,7 +91,8 @@ def row_of(key, group, packing, law, mass, wave, length_d, s, dt_factor=0.3):
         "length_diameters": length_d, "time_step_factor": dt_factor,
         "error": s.get("error"), "spheres": d.get("spheres"), "stable": stable,
         "unstable_step": d.get("unstable_step"), "mass_ratio": d.get("mass_ratio"),
-        "speed_error": d.get("speed_error"), "speed_long_wave_error": d.get("speed_long_wave_error"),
+        "speed_error": d.get("speed_error"), "speed_peak_error": d.get("speed_peak_error"),
+        "speed_long_wave_error": d.get("speed_long_wave_error"),
         "fem_speed_error": f.get("speed_error"),
         "fem_speed_long_wave_error": f.get("speed_long_wave_error"),
         "energy_drift": (d.get("energy") or {}).get("drift_after_pulse"),
@@ -133,10 +136,18 @@ def plan(fem):
                              scene_of(packing, law, mass, "P", length_d=n, bar_length=2.0,
                                       fem=fem)))
     for factor in TIME_STEP_FACTORS:
-        key = f"energy_cartesian_improved_dt{factor}"
-        jobs.append((key, "energy", "cartesian", "improved", "representative", "P", 10, factor,
-                     scene_of("cartesian", "improved", "representative", "P", fem=False,
-                              dt_factor=factor)))
+        for wave in ("P", "S"):
+            key = f"energy_{wave}_cartesian_improved_dt{factor}"
+            jobs.append((key, "energy", "cartesian", "improved", "representative", wave, 10,
+                         factor, scene_of("cartesian", "improved", "representative", wave,
+                                          fem=False, dt_factor=factor)))
+    # The S wave with Eq. 18's derivative read from the displacement gradient of the
+    # surroundings (dem.shear_source = strain) in place of the lagged stress.
+    for packing, _ in PACKINGS:
+        key = f"S_{packing}_improved_strain_source"
+        jobs.append((key, "strain_source", packing, "improved", "representative", "S", 10, 0.3,
+                     scene_of(packing, "improved", "representative", "S", fem=fem,
+                              dem={"shear_source": "strain"})))
     return jobs
 
 
@@ -234,7 +245,21 @@ def main():
           ""]
     for wave, _, title in WAVES:
         md += [f"## {title}", ""] + speeds_table(rows, wave) + [""]
-    md += ["## Dispersion: front speed against pulse length (P wave, 2 m bar)", "",
+    md += ["## The S wave with the shear term read from the strain", "",
+           "The improved law as above, S wave, with `dem.shear_source = strain` (Eq. 17's "
+           "derivative from the displacement gradient of the surroundings instead of the lagged "
+           "stress, docs/dem.md).", "",
+           "| packing | front speed | long-wave speed | DEM–FEM u L2 | DEM–d'Alembert u L2 | "
+           "energy drift |", "|---|---|---|---|---|---|"]
+    for r in rows:
+        if r["group"] == "strain_source":
+            md.append(f"| {r['packing']} | {outcome(r) or pct(r['speed_error'])} | "
+                      f"{pct(r['speed_long_wave_error'])} | {num(r['dem_fem_displacement_l2'])} | "
+                      f"{num(r['dem_exact_displacement_l2'])} | {pct(r['energy_drift'])} |")
+    md += ["", "## Dispersion: speed against pulse length (P wave, 2 m bar)", "",
+           "Each cell: front (half-peak) / peak speed error. The front keeps near the fastest, "
+           "long waves; the peak of a dispersed pulse travels near the group speed of its "
+           "dominant wavelengths.", "",
            "| packing | law | mass | " + " | ".join(f"{n} d" for n in LENGTHS) + " |",
            "|---|---|---|" + "---|" * len(LENGTHS)]
     for packing, law in [("cartesian", "improved"), ("staggered", "improved"),
@@ -243,19 +268,22 @@ def main():
             cells = []
             for n in LENGTHS:
                 r = next(r for r in rows if r["key"] == f"dispersion_{packing}_{law}_{mass}_{n}d")
-                cells.append(outcome(r) or pct(r["speed_error"]))
+                cells.append(outcome(r) or f"{pct(r['speed_error'])} / {pct(r['speed_peak_error'])}")
             md.append(f"| {packing} | {law} | {mass} | " + " | ".join(cells) + " |")
     if have_figure:
         md += ["", "![dispersion](waves.png)"]
-    md += ["", "## The lagged Poisson term in a dynamic run", "",
-           "Cartesian bar, improved law, Eq. 11 mass, P wave: the energy drift after the pulse "
-           "against the time step (dt = factor · 2/ω_max).", "",
-           "| time step factor | energy drift | front speed | steps |", "|---|---|---|---|"]
-    for factor in TIME_STEP_FACTORS:
-        r = next(r for r in rows if r["key"] == f"energy_cartesian_improved_dt{factor}")
-        s = results[[j[0] for j in jobs].index(r["key"])]
-        md.append(f"| {factor} | {pct(r['energy_drift'])} | {pct(r['speed_error'])} | "
-                  f"{s.get('dem', {}).get('steps', '—')} |")
+    md += ["", "## The lagged terms in a dynamic run", "",
+           "Cartesian bar, improved law, Eq. 11 mass: the energy drift after the pulse and the "
+           "speeds against the time step (dt = factor · 2/ω_max).", "",
+           "| wave | time step factor | energy drift | front speed | long-wave speed | steps |",
+           "|---|---|---|---|---|---|"]
+    for wave in ("P", "S"):
+        for factor in TIME_STEP_FACTORS:
+            r = next(r for r in rows if r["key"] == f"energy_{wave}_cartesian_improved_dt{factor}")
+            s = results[[j[0] for j in jobs].index(r["key"])]
+            md.append(f"| {wave} | {factor} | {outcome(r) or pct(r['energy_drift'])} | "
+                      f"{pct(r['speed_error'])} | {pct(r['speed_long_wave_error'])} | "
+                      f"{s.get('dem', {}).get('steps', '—')} |")
     md.append("")
     with open(a.out + ".md.tmp", "w") as f:
         f.write("\n".join(md))

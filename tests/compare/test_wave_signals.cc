@@ -28,6 +28,11 @@ TEST(WaveSignals, HalfPeakAndCentroidOfASinSquaredPulse) {
   // sin²(π s / T) = 1/2 at s = T / 4; the pulse is symmetric about s = T / 2.
   EXPECT_NEAR(half_peak_arrival(t, v, 3e-3), 1e-3 + 1e-4, 1e-8);
   EXPECT_NEAR(centroid_arrival(t, v, 3e-3), 1e-3 + 2e-4, 1e-9);
+  EXPECT_NEAR(peak_arrival(t, v, 3e-3), 1e-3 + 2e-4, 1e-9);
+  // Coarse samples (T / 7 apart): the parabola still finds the peak between them.
+  std::vector<double> tc, vc;
+  delayed_pulse(1.013e-3, 4e-4, 4e-4 / 7, 3e-3, tc, vc);
+  EXPECT_NEAR(peak_arrival(tc, vc, 3e-3), 1.013e-3 + 2e-4, 4e-6);
   // A window that closes before the pulse: nothing to pick.
   EXPECT_TRUE(std::isnan(half_peak_arrival(t, v, 0.9e-3)));
 }
