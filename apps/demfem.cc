@@ -529,6 +529,9 @@ int run_sweep(const std::string& sweep_path, const std::string& out_dir, const M
       result = row.value("dem.solver", "") == "static"
                    ? "static solver did not converge"
                    : "UNSTABLE at step " + std::to_string(row.value("dem.unstable_step", 0L));
+    else if (row.contains("dem.speed_error"))
+      result = "wave speed " + percent(row, "dem.speed_error") + " (front), " +
+               percent(row, "dem.speed_long_wave_error") + " (long-wave)";
     else if (row.contains("dem.E_error"))
       result =
           "E " + percent(row, "dem.E_error") + ", nu faces " + percent(row, "dem.nu_faces_error");

@@ -965,8 +965,17 @@ def section_cases(doc, sw, opts):
     has_dem = any(dem_ran(r) for r in sw.rows)
     has_fem = any(is_num(r.get("fem.dofs")) for r in sw.rows)
     split = len(sw.varied) <= MAX_VARIED_COLUMNS
+    # A struck-bar sweep (load.kind = pulse, docs/waves.md): wave speeds, not E and ν.
+    waves = any("dem.speed_error" in r or "dem.continuum_speed" in r for r in sw.rows)
+    wave_keys = [("dem.speed_error", "front speed"), ("dem.speed_peak_error", "peak speed"),
+                 ("dem.speed_long_wave_error", "long-wave speed"),
+                 ("compare.dem_exact_displacement_l2_max", "DEM–d'Alembert u L2"),
+                 ("compare.displacement_l2_max", "DEM–FEM u L2")]
+    wave_keys = [(k, n) for k, n in wave_keys if any(k in r for r in sw.rows)]
     head = ["case"] + ([f"`{k}`" for k in sw.varied] if split else ["values"]) + ["outcome"]
-    if has_dem:
+    if waves:
+        head += [n for _, n in wave_keys]
+    elif has_dem:
         head += ["E error"] + [f"{NU_SHORT[k]} error" for k in nu_keys]
     if has_fem:
         head += ["FEM DoFs", "FEM E error"]
@@ -980,7 +989,10 @@ def section_cases(doc, sw, opts):
         else:
             vals = ["; ".join(f"{k}={text(r[k])}" for k in sw.varied if k in r) or "—"]
         row = [r["case"], *vals, status_cell(r)]
-        if has_dem:
+        if waves:
+            row += [pct(r.get(k)) if k.startswith("dem.") else text(r.get(k))
+                    for k, _ in wave_keys]
+        elif has_dem:
             row += [pct(r.get("dem.E_error"))] + [pct(r.get(f"dem.{k}_error")) for k in nu_keys]
         if has_fem:
             row += [text(r.get("fem.dofs")), pct(r.get("fem.E_error"))]
