@@ -24,9 +24,9 @@
 #include "apps/foreign_compare.h"
 #include "apps/mpi_session.h"
 #include "apps/pipeline.h"
-#include "apps/wave_stage.h"
 #include "apps/sweep.h"
 #include "apps/verdict.h"
+#include "apps/wave_stage.h"
 #include "common/atomic_file.h"
 #include "common/errors.h"
 #include "common/h5file.h"
@@ -318,11 +318,12 @@ void print_wave_result(const json& summary) {
                   d["instability"].get<std::string>().c_str());
       continue;
     }
-    std::printf("%s: wave speed %s (front), %s (long-wave) against the continuum's; energy drift "
-                "after the pulse %s; %ld steps, %.2f s\n",
-                model, percent(d, "speed_error").c_str(), percent(d, "speed_long_wave_error").c_str(),
-                percent(d["energy"], "drift_after_pulse").c_str(), d["steps"].get<long>(),
-                d["wall_seconds"].get<double>());
+    std::printf(
+        "%s: wave speed %s (front), %s (long-wave) against the continuum's; energy drift "
+        "after the pulse %s; %ld steps, %.2f s\n",
+        model, percent(d, "speed_error").c_str(), percent(d, "speed_long_wave_error").c_str(),
+        percent(d["energy"], "drift_after_pulse").c_str(), d["steps"].get<long>(),
+        d["wall_seconds"].get<double>());
   }
   if (summary.contains("compare")) {
     const json& c = summary["compare"];
@@ -332,11 +333,11 @@ void print_wave_result(const json& summary) {
       std::snprintf(text, sizeof text, "%.3g", c[key].get<double>());
       return std::string(text);
     };
-    std::printf("compare: station displacement L2 DEM-FEM %s, DEM-d'Alembert %s, "
-                "FEM-d'Alembert %s (worst station)\n",
-                fraction("displacement_l2_max").c_str(),
-                fraction("dem_exact_displacement_l2_max").c_str(),
-                fraction("fem_exact_displacement_l2_max").c_str());
+    std::printf(
+        "compare: station displacement L2 DEM-FEM %s, DEM-d'Alembert %s, "
+        "FEM-d'Alembert %s (worst station)\n",
+        fraction("displacement_l2_max").c_str(), fraction("dem_exact_displacement_l2_max").c_str(),
+        fraction("fem_exact_displacement_l2_max").c_str());
   }
 }
 
@@ -409,8 +410,7 @@ int run_scene(const std::string& scene_path, const std::string& out_dir, Stages 
   if (is_wave_scene(ctx.scene)) {
     if (stages.dem && mpi.rank() == 0 && summary["dem"].value("stable", false))
       summary["compare"] = run_wave_compare_stage(ctx.out_dir, ctx.scene);
-  } else if (stages.dem && stages.fem && mpi.rank() == 0 &&
-             summary["dem"].value("stable", false)) {
+  } else if (stages.dem && stages.fem && mpi.rank() == 0 && summary["dem"].value("stable", false)) {
     // No dem.h5 (output.fields off, or a run stopped before its ramp ended): nothing to compare,
     // and that is said, not an error.
     if (fs::exists(ctx.out_dir + "/dem.h5"))

@@ -79,9 +79,9 @@ WaveFemOptions wave_fem_options(const Scene& s) {
   WaveFemOptions o;
   r.boolean("enabled", true);
   o.cell_size = r.number("cell_size", 0.0);
-  JsonReader::require(o.cell_size >= 0, r.key_path("cell_size"),
-                      "must be >= 0 m (0: a twentieth of the pulse's length), got " +
-                          format_value(o.cell_size));
+  JsonReader::require(
+      o.cell_size >= 0, r.key_path("cell_size"),
+      "must be >= 0 m (0: a twentieth of the pulse's length), got " + format_value(o.cell_size));
   o.time_step_factor = r.number("time_step_factor", 0.5);
   JsonReader::require(o.time_step_factor > 0 && o.time_step_factor <= 1,
                       r.key_path("time_step_factor"),
@@ -152,9 +152,9 @@ WaveSetup wave_setup(const Scene& s) {
                            format_value(w.stations[k]));
   w.record_interval = l.record_interval > 0 ? l.record_interval : w.pulse.duration / 40;
   if (w.record_interval > 0.5 * w.end_time)
-    throw InputError("load.record_interval",
-                     format_value(w.record_interval) + " s leaves fewer than two samples in a run of " +
-                         format_value(w.end_time) + " s");
+    throw InputError("load.record_interval", format_value(w.record_interval) +
+                                                 " s leaves fewer than two samples in a run of " +
+                                                 format_value(w.end_time) + " s");
   if (s.dem.platen_contact == "cells")
     throw InputError("dem.platen_contact", "\"cells\": a struck bar has no platens");
   if (s.fem_enabled) {
@@ -205,8 +205,7 @@ WaveHistories read_wave_histories(const std::string& path) {
                             v = f.read_doubles("/stations/velocity");
   if (u.size() != ns * nt || v.size() != ns * nt)
     throw FileError(path + ": station histories of " + std::to_string(u.size()) + " values for " +
-                              std::to_string(ns) + " stations x " + std::to_string(nt) +
-                              " samples");
+                    std::to_string(ns) + " stations x " + std::to_string(nt) + " samples");
   for (std::size_t k = 0; k < ns; ++k) {
     h.displacement.emplace_back(u.begin() + long(k * nt), u.begin() + long((k + 1) * nt));
     h.velocity.emplace_back(v.begin() + long(k * nt), v.begin() + long((k + 1) * nt));
@@ -276,8 +275,8 @@ json run_wave_dem_stage(const RunContext& ctx, const dem::Packing& packing, dem:
   }
   if (show) std::fprintf(stderr, "\n");
   if (r.interrupted) throw InterruptedError("interrupted at wave step " + std::to_string(r.steps));
-  WaveHistories h{r.time, w.stations, r.displacement, r.velocity, r.kinetic_energy,
-                  r.elastic_energy, r.boundary_work};
+  WaveHistories h{r.time,           w.stations,       r.displacement, r.velocity,
+                  r.kinetic_energy, r.elastic_energy, r.boundary_work};
   if (ctx.mpi_rank == 0) write_wave_histories(ctx.out_dir + "/dem_wave.h5", h, w, "dem");
   j["mass"] = s.dem.mass;
   // The model's mass against the continuum's ρ V_box: 1 − porosity for the sphere mass, about 1
@@ -314,7 +313,6 @@ json run_wave_dem_stage(const RunContext& ctx, const dem::Packing& packing, dem:
   return j;
 }
 
-
 json run_wave_fem_stage(const RunContext& ctx) {
 #ifdef DEMFEM_HAVE_FEM
   const Scene& s = ctx.scene;
@@ -322,8 +320,8 @@ json run_wave_fem_stage(const RunContext& ctx) {
   fem::WaveBarParameters p = fem_wave_parameters(s, w);
   p.stop = ctx.stop;
   const fem::WaveBarResult r = fem::run_wave_bar(p, ctx.out_dir);
-  WaveHistories h{r.time, w.stations, r.displacement, r.velocity, r.kinetic_energy,
-                  r.elastic_energy, r.boundary_work};
+  WaveHistories h{r.time,           w.stations,       r.displacement, r.velocity,
+                  r.kinetic_energy, r.elastic_energy, r.boundary_work};
   json j;
   j["cells"] = r.cells;
   j["dofs"] = r.dofs;
@@ -369,8 +367,8 @@ json run_wave_compare_stage(const std::string& run_dir, const Scene& scene) {
       auto exact_at = [&](const std::vector<double>& times) {
         std::vector<double> u(times.size());
         for (std::size_t n = 0; n < times.size(); ++n)
-          u[n] = dalembert_bar_displacement(w.pulse, w.speed, w.bar_length, dem.stations[k],
-                                            times[n]);
+          u[n] =
+              dalembert_bar_displacement(w.pulse, w.speed, w.bar_length, dem.stations[k], times[n]);
         return u;
       };
       const double ed = compare::relative_l2_error(dem.time, dem.displacement[k], dem.time,

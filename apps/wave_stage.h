@@ -38,8 +38,8 @@ struct WaveHistories {
   std::vector<std::vector<double>> displacement, velocity;  // [station][sample]
   std::vector<double> kinetic_energy, elastic_energy, boundary_work;
 };
-void write_wave_histories(const std::string& path, const WaveHistories& h,
-                          const WaveSetup& setup, const std::string& model);
+void write_wave_histories(const std::string& path, const WaveHistories& h, const WaveSetup& setup,
+                          const std::string& model);
 WaveHistories read_wave_histories(const std::string& path);
 
 // Arrival times at the stations (compare/wave_signals.h's rules), the fitted speeds and their

@@ -93,11 +93,11 @@ struct Scene {
     // ucs: compressive, shortening positive. pulse: the pulse's peak strain v_peak / c.
     double strain = 1e-4;
     // pulse: the bar struck on z = 0 by v(t) = v_peak sin²(π t / T) (docs/waves.md)
-    std::string direction = "axial";              // axial (P wave) | transverse (S wave)
-    std::string constraint = "one_dimensional";   // one_dimensional | free_sides
-    double duration = 0;     // T, s (0: from `length`)
-    double length = 0;       // c T, m: the pulse's length in the continuum (0: from `duration`)
-    double end_time = 0;     // s (0: 1.2 Lz / c + T)
+    std::string direction = "axial";             // axial (P wave) | transverse (S wave)
+    std::string constraint = "one_dimensional";  // one_dimensional | free_sides
+    double duration = 0;                         // T, s (0: from `length`)
+    double length = 0;    // c T, m: the pulse's length in the continuum (0: from `duration`)
+    double end_time = 0;  // s (0: 1.2 Lz / c + T)
     std::vector<double> stations;  // receiver heights, m (empty: 0.1, 0.2, ... 0.5 Lz)
     double record_interval = 0;    // s between samples (0: T / 40)
   } load;

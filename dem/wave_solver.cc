@@ -36,7 +36,8 @@ std::vector<StationWeights> station_weights(const UcsModel& model, const WaveOpt
   for (std::size_t k = 0; k < o.station_z.size(); ++k) {
     double total = 0;
     for (std::size_t i = 0; i < model.spheres(); ++i) {
-      const double w = 1.0 - std::abs(model.packing.position[i].z - o.station_z[k]) / o.station_width;
+      const double w =
+          1.0 - std::abs(model.packing.position[i].z - o.station_z[k]) / o.station_width;
       if (w <= 0) continue;
       out[k].sphere.push_back(int(i));
       out[k].weight.push_back(w);
@@ -85,9 +86,9 @@ WaveResult run_wave(const UcsModel& model, const WaveOptions& o, const WaveProgr
   double scale = pulse_displacement(o.pulse, o.pulse.duration);
   if (!o.initial_displacement.empty()) {
     if (o.initial_displacement.size() != ns)
-      throw std::invalid_argument("initial displacement: " +
-                                  std::to_string(o.initial_displacement.size()) +
-                                  " vectors for " + std::to_string(ns) + " spheres");
+      throw std::invalid_argument(
+          "initial displacement: " + std::to_string(o.initial_displacement.size()) +
+          " vectors for " + std::to_string(ns) + " spheres");
     for (std::size_t i = 0; i < ns; ++i)
       if (!driven[i]) {
         s.u[i] = one_d ? only_pulse_component(o.initial_displacement[i], dir)
@@ -157,8 +158,7 @@ WaveResult run_wave(const UcsModel& model, const WaveOptions& o, const WaveProgr
       r.unstable_step = n + 1;
       r.instability = !std::isfinite(umax) ? "non-finite displacement"
                                            : "displacement grew beyond " +
-                                                 std::to_string(o.blowup_factor) +
-                                                 " x the pulse's";
+                                                 std::to_string(o.blowup_factor) + " x the pulse's";
       ++n;
       break;
     }

@@ -21,12 +21,12 @@ struct WaveOptions {
   WaveDirection direction = WaveDirection::axial;
   WaveConstraint constraint = WaveConstraint::one_dimensional;
   WavePulse pulse;
-  double end_time = 0;             // s
-  std::vector<double> station_z;   // receiver heights, m
-  double station_width = 0;        // hat half-width of a station's average, m (> 0)
-  double time_step_factor = 0.3;   // dt = factor · 2 / ω_max (dem::critical_time_step)
-  long record_every = 1;           // steps between samples
-  double blowup_factor = 100.0;    // |u| > factor · U(T) means the run exploded
+  double end_time = 0;                 // s
+  std::vector<double> station_z;       // receiver heights, m
+  double station_width = 0;            // hat half-width of a station's average, m (> 0)
+  double time_step_factor = 0.3;       // dt = factor · 2 / ω_max (dem::critical_time_step)
+  long record_every = 1;               // steps between samples
+  double blowup_factor = 100.0;        // |u| > factor · U(T) means the run exploded
   const volatile int* stop = nullptr;  // raised by a signal: the run ends as interrupted
   // Per sphere, the displacement at t = 0 (empty: at rest): a mode shape, for the lattice
   // dispersion test. The driven end keeps U(t) whatever is given for it.

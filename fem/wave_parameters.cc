@@ -1,6 +1,7 @@
 // The deal.II-free half of fem/wave_fem.h: the analytic speeds and the d'Alembert solution (from
-// common/struck_bar.h, which the DEM shares), and validation. In demfem_fem_parameters so that apps/ and compare/ can use them in a
-// build without deal.II. Equation numbers (W1..W6) refer to docs/fem.md, "The elastodynamic bar".
+// common/struck_bar.h, which the DEM shares), and validation. In demfem_fem_parameters so that
+// apps/ and compare/ can use them in a build without deal.II. Equation numbers (W1..W6) refer to
+// docs/fem.md, "The elastodynamic bar".
 #include <algorithm>
 #include <array>
 #include <cmath>

@@ -80,7 +80,7 @@ std::pair<double, double> energy_after_pulse(const WaveResult& r, double duratio
 
 TEST(Pulse, VelocityAndDisplacementByHand) {
   const WavePulse p{2e-4, 0.3};
-  EXPECT_DOUBLE_EQ(pulse_velocity(p, 1e-4), 0.3);  // sin²(π/2)
+  EXPECT_DOUBLE_EQ(pulse_velocity(p, 1e-4), 0.3);       // sin²(π/2)
   EXPECT_NEAR(pulse_velocity(p, 0.5e-4), 0.15, 1e-15);  // sin²(π/4) = 1/2
   EXPECT_EQ(pulse_velocity(p, -1e-6), 0.0);
   EXPECT_EQ(pulse_velocity(p, 2e-4), 0.0);
@@ -97,15 +97,15 @@ TEST(Pulse, VelocityAndDisplacementByHand) {
 
 TEST(ContinuumSpeeds, ByHand) {
   // E = 1e9, ν = 0.25, ρ = 2500: M = 1.2e9, G = 4e8.
-  EXPECT_NEAR(continuum_wave_speed(1e9, 0.25, 2500, WaveDirection::axial,
-                                   WaveConstraint::one_dimensional),
-              std::sqrt(1.2e9 / 2500), 1e-9);
+  EXPECT_NEAR(
+      continuum_wave_speed(1e9, 0.25, 2500, WaveDirection::axial, WaveConstraint::one_dimensional),
+      std::sqrt(1.2e9 / 2500), 1e-9);
   EXPECT_NEAR(continuum_wave_speed(1e9, 0.25, 2500, WaveDirection::transverse,
                                    WaveConstraint::one_dimensional),
               400.0, 1e-9);
-  EXPECT_NEAR(continuum_wave_speed(1e9, 0.25, 2500, WaveDirection::axial,
-                                   WaveConstraint::free_sides),
-              std::sqrt(4e5), 1e-9);
+  EXPECT_NEAR(
+      continuum_wave_speed(1e9, 0.25, 2500, WaveDirection::axial, WaveConstraint::free_sides),
+      std::sqrt(4e5), 1e-9);
 }
 
 TEST(DAlembert, HeldAndFreeEnds) {
@@ -117,7 +117,8 @@ TEST(DAlembert, HeldAndFreeEnds) {
     // The free end carries no strain: ∂u/∂z = 0.
     const double h = 1e-6;
     EXPECT_NEAR((dalembert_bar_displacement(p, c, L, L, t) -
-                 dalembert_bar_displacement(p, c, L, L - h, t)) / h,
+                 dalembert_bar_displacement(p, c, L, L - h, t)) /
+                    h,
                 0.0, 1e-5);
   }
   // Before the front arrives, nothing; the incident wave alone before the first reflection.
@@ -130,7 +131,8 @@ TEST(DAlembert, HeldAndFreeEnds) {
   // The velocity is the time derivative of the displacement.
   const double h = 1e-9;
   EXPECT_NEAR((dalembert_bar_displacement(p, c, L, 0.7, 5e-3 + h) -
-               dalembert_bar_displacement(p, c, L, 0.7, 5e-3 - h)) / (2 * h),
+               dalembert_bar_displacement(p, c, L, 0.7, 5e-3 - h)) /
+                  (2 * h),
               dalembert_bar_velocity(p, c, L, 0.7, 5e-3), 1e-5);
 }
 
