@@ -659,7 +659,11 @@ int main(int argc, char** argv) {
     if (*validate) {
       Scene s = read_scene(scene);
       // the packing file must be readable too, and may give the size
-      if (s.packing.kind == "file") apply_packing_box(s, make_packing(s));
+      std::optional<dem::Packing> file_packing;
+      if (s.packing.kind == "file") {
+        file_packing = make_packing(s);
+        apply_packing_box(s, *file_packing);
+      }
       validate_run_inputs(s);
       const bool areas = s.dem.enabled && s.dem.area_model == "exact" && s.dem.area_file.empty();
       const CostEstimate cost = estimate_cost(s, s.dem.enabled, areas, s.fem_enabled);
@@ -675,6 +679,9 @@ int main(int argc, char** argv) {
           (s.limits.memory_gib > 0 ? s.limits.memory_gib * 1073741824.0 : available) / 1073741824.0,
           s.limits.memory_gib > 0 ? "limits.memory_gib" : "available");
       check_cost(s, cost);
+      // A packing file is bonded as a run would bond it: one the platens cannot load (no
+      // sphere reaches a platen, no piece spans them) is refused here, not at dem.max_steps.
+      if (file_packing && s.dem.enabled) bonded_packing(s, *file_packing);
       std::printf("%s: valid\n", scene.c_str());
       return exit_ok;
     }

@@ -180,19 +180,63 @@ dem::BondList power_face_bonds(const dem::Packing& packing) {
 
 }  // namespace
 
+namespace {
+
+// A packing the platens cannot load, refused before any work (the run would go to dem.max_steps
+// and report E = 0): named by where it comes from, packing.file (exit 3) or the generator's
+// packing.kind (exit 2).
+[[noreturn]] void refuse_unloadable(const Scene& scene, const std::string& why) {
+  if (scene.packing.kind == "file")
+    throw FileError("packing.file: " + scene.packing.file + ": " + why);
+  throw InputError("packing.kind", "the \"" + scene.packing.kind + "\" packing: " + why);
+}
+
+std::string metres(double x) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.6g", x);
+  return text;
+}
+
+// Some sphere's ball reaches each platen plane, and some bonded piece reaches both (the
+// rattlers' rule, dem/rattlers.h: within (1 + dem.face_tolerance) R of the plane).
+void check_platens_reached(const Scene& scene, const dem::Packing& packing,
+                           const dem::Rattlers& r) {
+  const double tolerance = scene.dem.face_tolerance;
+  for (const int side : {-1, +1}) {
+    if ((side < 0 ? r.bottom_spheres : r.top_spheres) > 0) continue;
+    double nearest = side < 0 ? INFINITY : -INFINITY;  // the ball's end nearest the plane
+    for (std::size_t s = 0; s < packing.size(); ++s) {
+      const double reach = (1 + tolerance) * packing.radius[s];
+      nearest = side < 0 ? std::min(nearest, packing.position[s].z - reach)
+                         : std::max(nearest, packing.position[s].z + reach);
+    }
+    refuse_unloadable(scene,
+                      std::string("no sphere reaches the ") +
+                          (side < 0 ? "bottom platen z = 0" : "top platen z = ") +
+                          (side < 0 ? "" : metres(packing.box.size.z)) +
+                          " m (the nearest ball, R x (1 + dem.face_tolerance), ends at z = " +
+                          metres(nearest) + " m); the platens would load nothing");
+  }
+  if (r.spanning_pieces == 0)
+    refuse_unloadable(scene, "no bonded piece reaches both platens (" + std::to_string(r.pieces) +
+                                 " pieces: " + std::to_string(r.bottom_pieces) +
+                                 " reach the bottom, " + std::to_string(r.top_pieces) +
+                                 " the top); raise packing.bond_tolerance or fix the packing");
+}
+
+}  // namespace
+
 dem::BondList bonded_packing(const Scene& scene, dem::Packing& packing, json* rattlers) {
   dem::BondList bonds = scene.packing.bonds == "power_faces"
                             ? power_face_bonds(packing)
                             : dem::find_bonds(packing, scene.packing.bond_tolerance);
+  const dem::Rattlers r = dem::find_rattlers(packing, bonds, scene.dem.face_tolerance);
   if (scene.packing.rattlers == "refuse") {
     check_connectivity(packing, bonds);
+    check_platens_reached(scene, packing, r);
     return bonds;
   }
-  const dem::Rattlers r = dem::find_rattlers(packing, bonds, scene.dem.face_tolerance);
-  if (r.spanning_pieces == 0)
-    throw FileError("packing: no bonded piece of the packing reaches both platens (" +
-                    std::to_string(r.pieces) +
-                    " pieces); raise packing.bond_tolerance or fix the packing");
+  check_platens_reached(scene, packing, r);
   if (r.spanning_pieces > 1)
     throw FileError("packing: the bonded specimen falls apart into " +
                     std::to_string(r.spanning_pieces) +

@@ -26,11 +26,15 @@ Rattlers find_rattlers(const Packing& packing, const BondList& bonds, double tol
   for (std::size_t s = 0; s < n; ++s) {
     const std::size_t root = find(s);
     if (root == s) ++r.pieces;
-    if (reaches_platen(packing, s, -1, tolerance)) bottom[root] = 1;
-    if (reaches_platen(packing, s, +1, tolerance)) top[root] = 1;
+    if (reaches_platen(packing, s, -1, tolerance)) bottom[root] = 1, ++r.bottom_spheres;
+    if (reaches_platen(packing, s, +1, tolerance)) top[root] = 1, ++r.top_spheres;
   }
-  for (std::size_t s = 0; s < n; ++s)
-    if (find(s) == s && bottom[s] && top[s] && bonded[s]) ++r.spanning_pieces;
+  for (std::size_t s = 0; s < n; ++s) {
+    if (find(s) != s) continue;
+    r.bottom_pieces += bottom[s];
+    r.top_pieces += top[s];
+    if (bottom[s] && top[s] && bonded[s]) ++r.spanning_pieces;
+  }
   double removed = 0, total = 0;
   for (std::size_t s = 0; s < n; ++s) {
     const double R = packing.radius[s], v = R * R * R;

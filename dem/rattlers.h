@@ -22,6 +22,8 @@ struct Rattlers {
   std::size_t detached = 0;          // of them: in bonded pieces that miss a platen
   std::size_t pieces = 0;            // bonded pieces (a piece of one sphere: an unbonded one)
   std::size_t spanning_pieces = 0;   // pieces that reach both platens (kept)
+  std::size_t bottom_pieces = 0, top_pieces = 0;    // pieces that reach that platen (bonded or not)
+  std::size_t bottom_spheres = 0, top_spheres = 0;  // spheres whose ball reaches that platen
   // removed spheres' volume over all spheres' volume (whole balls, overlaps counted twice)
   double volume_fraction = 0;
 };

@@ -2,7 +2,8 @@
 and what is wrong, with the expected exit status (2 bad scene, 3 bad file), no crash, nothing
 written. Classes: JSON structure (duplicate keys, numbers beyond a double, deep nesting, a
 directory or a device as the scene, unknown top-level keys), packing geometry extremes (tiny and
-huge radii, denormal and huge boxes, float32 coordinates), numeric range (underflow, overflow),
+huge radii, denormal and huge boxes, float32 coordinates), packings the platens cannot load (no
+sphere reaches a platen, no bonded piece reaches both), numeric range (underflow, overflow),
 cost (too many spheres, FEM refinement, a user memory limit), and a full disk while writing."""
 import json
 import os
@@ -135,6 +136,31 @@ with tempfile.TemporaryDirectory() as tmp:
     check("float32 coordinates just outside the box", file_scene("f32", f32, [0.005] * 1331,
                                                                 [0.1, 0.1, 0.1]), 3,
           ["outside the box", "0.100000"])
+
+    # Packings the platens cannot load: refused up front by validate and run (exit 3, naming
+    # packing.file), not run to dem.max_steps.
+    def column(x, zs):
+        return [[x, 0.02, z] for z in zs]
+
+    floating = file_scene("floating", column(0.02, [0.06, 0.08, 0.10, 0.12, 0.14]), [0.01] * 5,
+                          [0.04, 0.04, 0.2])
+    halves = file_scene("halves", column(0.02, [0.0, 0.02, 0.04]) + column(0.08, [0.06, 0.08, 0.1]),
+                        [0.01] * 6, [0.1, 0.04, 0.1])
+    short = file_scene("short", column(0.02, [0.0, 0.02, 0.04, 0.06]), [0.01] * 4,
+                       [0.04, 0.04, 0.1])
+    scene = json.load(open(short))
+    scene["packing"]["rattlers"] = "refuse"
+    short_refuse = write("short_refuse.json", json.dumps(scene))
+    for command in ["validate", "run"]:
+        check(f"{command}: no sphere reaches a platen", floating, 3,
+              ["packing.file", "floating.h5", "no sphere reaches the bottom platen", "0.0495"],
+              command=command)
+        check(f"{command}: each half reaches one platen", halves, 3,
+              ["packing.file", "no bonded piece reaches both platens", "1 reach the bottom",
+               "1 the top"], command=command)
+        check(f"{command}: one piece that misses the top (rattlers = refuse)", short_refuse, 3,
+              ["packing.file", "no sphere reaches the top platen z = 0.1", "0.0705"],
+              command=command)
 
     # Cost: refused before anything is allocated, naming the key that sets the size.
     check("1.25e8 spheres", write("many.json", scene_with(specimen={"size": [1, 1, 1]},

@@ -67,6 +67,31 @@ TEST(Rattlers, APieceThatReachesOnePlatenOnlyIsDetached) {
   const Rattlers r = find_rattlers(p, find_bonds(p, 1e-6), 0.05);
   EXPECT_EQ(r.spheres, (std::vector<std::size_t>{3, 4}));
   EXPECT_EQ(r.detached, 2u);
+  EXPECT_EQ(r.spanning_pieces, 1u);
+  EXPECT_EQ(r.bottom_pieces, 2u);
+  EXPECT_EQ(r.top_pieces, 1u);
+  EXPECT_EQ(r.bottom_spheres, 2u);  // z = 0 in both columns
+  EXPECT_EQ(r.top_spheres, 1u);
   EXPECT_TRUE(reaches_platen(p, 1, -1, 0.05) == false);
   EXPECT_TRUE(reaches_platen(p, 0, -1, 0.05));
+}
+
+TEST(Rattlers, APackingThatMissesThePlatensHasNoSpanningPiece) {
+  // A bonded column floating in the middle of a taller box: every sphere is bonded, one piece,
+  // but no ball comes within (1 + tolerance) R of either platen plane.
+  Packing p;
+  p.box.size = {0.1, 0.1, 0.2};
+  for (double z : {0.06, 0.08, 0.10, 0.12, 0.14}) {
+    p.position.push_back({0.05, 0.05, z});
+    p.radius.push_back(0.01);
+  }
+  const BondList bonds = find_bonds(p, 1e-6);
+  ASSERT_EQ(bonds.size(), 4u);
+  const Rattlers r = find_rattlers(p, bonds, 0.05);
+  EXPECT_EQ(r.pieces, 1u);
+  EXPECT_EQ(r.spanning_pieces, 0u);
+  EXPECT_EQ(r.bottom_spheres + r.top_spheres, 0u);
+  EXPECT_EQ(r.bottom_pieces + r.top_pieces, 0u);
+  EXPECT_EQ(r.spheres.size(), 5u);  // every sphere is outside a spanning piece
+  EXPECT_EQ(r.detached, 5u);
 }
