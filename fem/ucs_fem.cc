@@ -261,6 +261,7 @@ void UcsProblem::setup_system() {
     settings.tolerance = p_.solver_tolerance;
     settings.max_iterations = p_.solver_max_iterations;
     settings.stop = p_.stop;
+    settings.on_cg_iteration = p_.on_cg_iteration;
     // The Dirichlet DoFs of the constraints above (the correction problem's are homogeneous).
     const std::array<bool, dim> platen = {p_.bonded_platens, p_.bonded_platens, true};
     settings.boundaries.push_back({z_hi, platen});
@@ -418,7 +419,7 @@ void UcsProblem::solve() {
 
   const double rhs_norm = rhs_.l2_norm();
   StoppableControl control(static_cast<unsigned int>(p_.solver_max_iterations),
-                           p_.solver_tolerance * rhs_norm, p_.stop, comm_);
+                           p_.solver_tolerance * rhs_norm, p_.stop, comm_, p_.on_cg_iteration);
   SolverCG<TrilinosWrappers::MPI::Vector> cg(control);
   solution_ = 0;
   try {

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <array>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -43,6 +44,9 @@ struct FemParameters {
   // Raised by a SIGINT/SIGTERM handler (null: never): the solve ends with
   // demfem::InterruptedError between CG iterations and between refinement cycles.
   const volatile int* stop = nullptr;
+  // Called on every rank at every CG iteration (its number) just before the stop flag is read:
+  // the hook through which tests raise the flag at a chosen iteration (tests/fem, Interrupt.*).
+  std::function<void(unsigned int)> on_cg_iteration;
 };
 
 struct ConvergenceRow {

@@ -304,7 +304,7 @@ class MultigridSolver final : public Solver {
     LinearAlgebra::distributed::Vector<double> du;
     system_.initialize_dof_vector(du);
     StoppableControl control(static_cast<unsigned int>(s_.max_iterations), s_.tolerance * rhs_norm,
-                             s_.stop, s_.comm);
+                             s_.stop, s_.comm, s_.on_cg_iteration);
     SolverCG<LinearAlgebra::distributed::Vector<double>> cg(control);
     try {
       if (rhs_norm > 0) cg.solve(system_, du, rhs_, preconditioner);

@@ -12,6 +12,7 @@
 #include <mpi.h>
 
 #include <array>
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -33,7 +34,8 @@ struct Settings {
   std::vector<ZeroBoundary> boundaries;  // must be the Dirichlet DoFs of the given constraints
   double tolerance = 1e-12;              // relative to the norm of the right-hand side
   int max_iterations = 2000;
-  const volatile int* stop = nullptr;  // see FemParameters::stop
+  const volatile int* stop = nullptr;                 // see FemParameters::stop
+  std::function<void(unsigned int)> on_cg_iteration;  // see FemParameters::on_cg_iteration
 };
 
 struct SolveReport {

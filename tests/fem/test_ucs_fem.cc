@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <random>
 #include <string>
@@ -338,6 +339,123 @@ TEST(Output, FilesAreCompleteAndAtomic) {
     const std::string text((std::istreambuf_iterator<char>(xdmf)), {});
     EXPECT_NE(text.find("fem_mesh.h5:"), std::string::npos);  // refers to the final name
     EXPECT_EQ(text.find(".tmp."), std::string::npos);
+  }
+  MPI_Barrier(MPI_COMM_WORLD);
+}
+
+// SIGINT / SIGTERM in the FEM (fem/stop_control.h): the flag a signal handler raises, raised here
+// at a chosen CG iteration through the iteration hook. Every rank raises it at the same
+// iteration, as the reduction in throw_if_stopped makes them agree in a real run.
+volatile int stop_flag = 0;
+
+// An empty directory for this test, the same on every rank.
+std::string fresh_directory(const std::string& name) {
+  int rank = 0, size = 1;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  MPI_Comm_size(MPI_COMM_WORLD, &size);
+  const std::string dir = ::testing::TempDir() + name + "_np" + std::to_string(size);
+  if (rank == 0) {
+    std::filesystem::remove_all(dir);
+    std::filesystem::create_directories(dir);
+  }
+  MPI_Barrier(MPI_COMM_WORLD);
+  return dir;
+}
+
+// Runs the solve with the flag raised at CG iteration `iteration` of solve number `solve`
+// (counted from 0); expects InterruptedError saying `where` and nothing written into the output
+// directory. Returns how many CG iterations the hook saw.
+unsigned int expect_interrupted(FemParameters p, int solve, unsigned int iteration,
+                                const std::string& where, const std::string& name) {
+  const std::string dir = fresh_directory(name);
+  stop_flag = 0;
+  int solves = -1;
+  unsigned int seen = 0;
+  p.stop = &stop_flag;
+  p.on_cg_iteration = [&](unsigned int step) {
+    ++seen;
+    if (step == 0) ++solves;
+    if (solves == solve && step == iteration) stop_flag = 1;
+  };
+  try {
+    solve_ucs(p, test_points(p.box, 10), dir);
+    ADD_FAILURE() << "expected InterruptedError (" << name << ")";
+  } catch (const demfem::InterruptedError& e) {
+    EXPECT_NE(std::string(e.what()).find(where), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(solves, solve) << "no solve after the flag was raised";
+  MPI_Barrier(MPI_COMM_WORLD);
+  EXPECT_TRUE(std::filesystem::is_empty(dir)) << dir << " holds files of an interrupted solve";
+  MPI_Barrier(MPI_COMM_WORLD);
+  stop_flag = 0;
+  return seen;
+}
+
+TEST(Interrupt, StopsInsideTheAmgCg) {
+  auto p = frictionless(1);
+  p.initial_refinement = 3;  // several CG iterations (Errors.SolverFailureNamesTheResidual)
+  p.solver = "amg";
+  // Raised at iteration 2: the check of that same iteration ends the solve.
+  EXPECT_EQ(expect_interrupted(p, 0, 2, "during a CG solve", "demfem_fem_stop_amg"), 3u);
+}
+
+TEST(Interrupt, StopsInsideTheMultigridCg) {
+  auto p = frictionless(1);
+  p.bonded_platens = true;
+  p.adaptive = false;
+  p.initial_refinement = 2;
+  p.solver = "gmg";
+  EXPECT_EQ(expect_interrupted(p, 0, 1, "during a CG solve", "demfem_fem_stop_gmg"), 2u);
+}
+
+TEST(Interrupt, StopsInAnAdaptiveCycleAfterTheFirst) {
+  auto p = frictionless(1);
+  p.bonded_platens = true;
+  p.initial_refinement = 1;
+  p.tolerance = 1e-6;  // would refine several cycles
+  p.octant = true;
+  p.solver = "amg";
+  expect_interrupted(p, 1, 1, "during a CG solve", "demfem_fem_stop_cycle");
+}
+
+TEST(Interrupt, AFlagRaisedBeforeTheSolveStopsBeforeAnyCycle) {
+  const std::string dir = fresh_directory("demfem_fem_stop_before");
+  auto p = frictionless(1);
+  stop_flag = 1;
+  p.stop = &stop_flag;
+  unsigned int iterations = 0;
+  p.on_cg_iteration = [&](unsigned int) { ++iterations; };
+  try {
+    solve_ucs(p, test_points(p.box, 3), dir);
+    ADD_FAILURE() << "expected InterruptedError";
+  } catch (const demfem::InterruptedError& e) {
+    EXPECT_NE(std::string(e.what()).find("between refinement cycles"), std::string::npos)
+        << e.what();
+  }
+  stop_flag = 0;
+  EXPECT_EQ(iterations, 0u);
+  MPI_Barrier(MPI_COMM_WORLD);
+  EXPECT_TRUE(std::filesystem::is_empty(dir));
+  MPI_Barrier(MPI_COMM_WORLD);
+}
+
+TEST(Interrupt, TheHookSeesEveryIterationOfAnUninterruptedSolve) {
+  // The same flag, never raised: the solve ends normally and writes its files, and the hook has
+  // counted at least the iterations CG reports (the checks include iteration 0).
+  const std::string dir = fresh_directory("demfem_fem_stop_never");
+  auto p = frictionless(1);
+  p.initial_refinement = 3;
+  stop_flag = 0;
+  p.stop = &stop_flag;
+  unsigned int iterations = 0;
+  p.on_cg_iteration = [&](unsigned int) { ++iterations; };
+  const auto r = solve_ucs(p, test_points(p.box, 3), dir);
+  EXPECT_GE(iterations, static_cast<unsigned int>(r.cg_iterations));
+  EXPECT_GT(r.cg_iterations, 2);  // so that StopsInsideTheAmgCg stops a solve before its end
+  int rank = 0;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  if (rank == 0) {
+    EXPECT_TRUE(std::filesystem::exists(dir + "/fem.h5"));
   }
   MPI_Barrier(MPI_COMM_WORLD);
 }
