@@ -3,8 +3,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include "common/errors.h"
 #include "common/h5file.h"
@@ -19,21 +22,57 @@ constexpr double pi = 3.14159265358979323846;
 
 // Bytes per sphere and per bond the DEM stage holds: the model (volumes, fabrics, masses,
 // stiffnesses, branches, adjacency), the state (displacement, velocity, forces, stresses, shear
-// history) and the field writer's flattened copies. Counted from dem/ucs_model.h and
-// dem/explicit_solver.h with the field output's copies, rounded up.
-constexpr double dem_bytes_per_sphere = 1200;
-constexpr double dem_bytes_per_bond = 600;
+// history) and the field writer's flattened copies. Measured (bench/memory_estimate.py, peak
+// RSS over a tiny run of the same scene, docs/reliability.md): the explicit DEM takes 2254 B a
+// sphere on the staggered lattice (6.56 bonds a sphere) and 1064 B on the cartesian (2.88), i.e.
+// 134 B a sphere + 323 B a bond, which predicts a generated random packing's 1207 B (3.30 bonds
+// a sphere) within 1 %; rounded up.
+constexpr double dem_bytes_per_sphere = 200;
+constexpr double dem_bytes_per_bond = 350;
+// dem.solver = static on top of that: restarted GMRES keeps up to restart + 1 = 61 Krylov vectors
+// of the fixed-point unknowns, 3 displacements and 6 stresses a sphere (dem/static_solver.cc),
+// and the spring matrix with its factor or multigrid hierarchy: measured 9115 B a sphere on the
+// staggered lattice, i.e. 370 B a bond past the Krylov vectors (which predicts the exact-area
+// staggered run's 147.6 MiB within 1 %).
+constexpr double static_krylov_bytes_per_sphere = 61 * 9 * 8;
+constexpr double static_bytes_per_bond = 370;
 constexpr double packing_bytes_per_sphere = 64;  // position, radius and the bond finder's grid
 // The regular triangulation with its mirrors (about 7 cells a vertex, CGAL's cells and vertices
-// with their info) and the faces it yields.
-constexpr double areas_bytes_per_sphere = 4000;
-// Bonds a sphere has: 14 in the staggered lattice (8 + 6), about 6-7 in random packings.
-constexpr double bonds_per_sphere = 7;
+// with their info) and the faces it yields: measured 1493 B a sphere (staggered lattice) and
+// 1540 B (generated random packing) with `demfem areas`; rounded up.
+constexpr double areas_bytes_per_sphere = 2000;
+// Bonds a sphere has: 6 neighbours in the cartesian lattice (3 bonds a sphere), 14 in the
+// staggered (8 + 6: 7), about 6-7 in random packings (7 kept: the gap bonds of the paper's
+// reading give coordination 11, 5.5 bonds a sphere).
+double bonds_per_sphere(const std::string& kind) {
+  return kind == "cartesian" ? 3 : 7;
+}
 // Trilinos matrix (81 couplings a Q1 row, 3 x 125 for Q2) + ML hierarchy + vectors; the
-// matrix-free multigrid stores no matrix.
+// matrix-free multigrid stores no matrix. Q1 with AMG measured: 3380 B a DoF (824k DoFs) and
+// 3264 B (108k DoFs) beside a static DEM; rounded up. Q2 and the multigrid are not measured.
 double fem_bytes_per_dof(int degree, const std::string& solver) {
   if (solver == "gmg") return degree == 1 ? 600 : 1000;
-  return degree == 1 ? 2500 : 8000;
+  return degree == 1 ? 3400 : 8000;
+}
+
+bool is_hdf5(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  char signature[8] = {};
+  in.read(signature, sizeof signature);
+  return in.gcount() == 8 && std::string(signature, 8) == "\x89HDF\r\n\x1a\n";
+}
+
+// Lines of a regular file, read in blocks (nothing of its size is held); 0 for anything else
+// (the reader refuses it with its own message).
+double line_count(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) return 0;
+  std::ifstream in(path, std::ios::binary);
+  std::vector<char> block(1 << 16);
+  double lines = 0;
+  while (in.read(block.data(), std::streamsize(block.size())) || in.gcount() > 0)
+    lines += double(std::count(block.begin(), block.begin() + in.gcount(), '\n'));
+  return lines + 1;
 }
 
 double sphere_count(const Scene& s, std::string& key) {
@@ -59,6 +98,7 @@ double sphere_count(const Scene& s, std::string& key) {
     return std::max(1.0, (1 - p.porosity) * volume / (pi / 6 * std::pow(p.diameter, 3)));
   }
   key = "packing.file";
+  if (!is_hdf5(p.file)) return line_count(p.file);  // text: at most a sphere a line
   try {  // the shape only: nothing of the file's size is read
     const auto shape = h5::File(p.file, h5::File::Mode::read).shape("/spheres/position");
     return shape.empty() ? 0.0 : double(shape[0]);
@@ -84,7 +124,7 @@ std::string count(double x) {
 CostEstimate estimate_cost(const Scene& s, bool dem, bool areas, bool fem) {
   CostEstimate e;
   e.spheres = sphere_count(s, e.sphere_key);
-  e.bonds = bonds_per_sphere * e.spheres;
+  e.bonds = bonds_per_sphere(s.packing.kind) * e.spheres;
   // The bond finder's grid: cells of the largest diameter (with the bond tolerance), at most
   // about eight a sphere (dem/bonds.cc).
   const double reach = std::max(s.packing.diameter, 1e-300) * (1 + s.packing.bond_tolerance);
@@ -93,6 +133,8 @@ CostEstimate estimate_cost(const Scene& s, bool dem, bool areas, bool fem) {
   e.grid_cells = std::min(cells, 8 * e.spheres + 4096);
   e.packing_bytes = packing_bytes_per_sphere * e.spheres + 8 * e.grid_cells;
   if (dem) e.dem_bytes = dem_bytes_per_sphere * e.spheres + dem_bytes_per_bond * e.bonds;
+  if (dem && s.dem.solver == "static")
+    e.dem_bytes += static_krylov_bytes_per_sphere * e.spheres + static_bytes_per_bond * e.bonds;
   if (areas) e.areas_bytes = areas_bytes_per_sphere * e.spheres;
 #ifdef DEMFEM_HAVE_FEM
   if (fem && s.fem_enabled) {

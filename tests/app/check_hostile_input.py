@@ -180,6 +180,16 @@ with tempfile.TemporaryDirectory() as tmp:
         print("skip fem.initial_refinement = 8: this build has no deal.II")
     check("limits.memory_gib below the estimate", write("limit.json", scene_with(
         limits={"memory_gib": 1e-6})), 2, ["packing.diameter", "limits.memory_gib"])
+    # A text packing file is sized by its lines before it is read (at most a sphere a line).
+    text_packing = write("lattice.txt", "".join(
+        f"{0.02 * i:g} {0.02 * j:g} {0.02 * k:g} 0.01\n"
+        for i in range(10) for j in range(10) for k in range(12)))
+    scene = json.loads(scene_with(specimen={"size": [0.18, 0.18, 0.22]},
+                                  limits={"memory_gib": 1e-6}))
+    scene["packing"] = {"kind": "file", "file": text_packing}
+    check("limits.memory_gib below a text packing's estimate", write("text_limit.json",
+                                                                     json.dumps(scene)), 2,
+          ["packing.file", "1.2e+03 spheres", "limits.memory_gib"])
     check("packing command: too many spheres", write("many_pack.json", scene_with(
         specimen={"size": [1, 1, 1]}, packing={"diameter": 0.002})), 2, ["packing.diameter"],
           command="validate")
