@@ -64,9 +64,12 @@ def main():
     run(["yade", "-n", "-x", "-j1", os.path.join(ROOT, "bench", "yade", "yade_ucs.py"), native,
          result, str(args.load_steps), "200000"])
     yade = json.load(open(result))
-    final = np.load(result + ".forces.npz")["position"]
+    forces = np.load(result + ".forces.npz")
+    final = forces["position"]
 
-    # 3. The foreign layout: initial centres, radii, displacements, E, nu, strain, reaction.
+    # 3. The foreign layout: initial centres, radii, displacements, E, nu, strain, reaction, and
+    # YADE's bond forces (on i, from j: F_t - F_n n at the final normal; yade_ucs.py gives them in
+    # demfem's bond order, compression positive).
     scene = ns["demfem"]["scene"]
     foreign = os.path.join(args.out, "yade_result.h5")
     with h5py.File(os.path.join(native, "dem.h5"), "r") as d, h5py.File(foreign, "w") as f:
@@ -74,6 +77,11 @@ def main():
         f["spheres/position"] = x0
         f["spheres/radius"] = d["spheres/radius"][...]
         f["spheres/displacement"] = final - x0
+        pairs = d["bonds/pairs"][...]
+        n = final[pairs[:, 1]] - final[pairs[:, 0]]
+        n /= np.linalg.norm(n, axis=1)[:, None]
+        f["bonds/pairs"] = pairs
+        f["bonds/force"] = forces["tangential"] - forces["normal"][:, None] * n
         f.attrs["E"] = scene["material"]["E"]
         f.attrs["nu"] = scene["material"]["nu"]
         f.attrs["strain"] = scene["load"]["strain"]
@@ -97,6 +105,11 @@ def main():
             ("displacement error max", "compare", "displacement_error_max"),
             ("strain error L2", "compare", "strain_error_l2"),
             ("ν field error RMS (per bond)", "compare", "nu_field_error_rms")]
+    # The same bonds in both dem.h5 files (the compare refuses any other): their forces compared.
+    with h5py.File(os.path.join(native, "dem.h5"), "r") as a, \
+            h5py.File(os.path.join(checked, "dem.h5"), "r") as b:
+        fn_demfem, fn_yade = a["bonds/normal_force"][...], b["bonds/normal_force"][...]
+    bond_difference = np.linalg.norm(fn_yade - fn_demfem) / np.linalg.norm(fn_demfem)
     d = ns["dem"]
     diffs = [abs(ns[sec][key] - ys[sec][key]) for _, sec, key in rows
              if isinstance(ns.get(sec, {}).get(key), float) and isinstance(ys.get(sec, {}).get(key), float)]
@@ -113,8 +126,9 @@ def main():
         f"is below 1e-4 ({yade['steps']} steps). Its final centres minus the initial ones and "
         "its mean platen force go into the foreign layout (`docs/formats.md`), and "
         "`demfem compare --dem` puts them through the fingerprint check, the FEM of the same "
-        "scene, the same comparison and the verdict. YADE's sphere stresses are not exported: "
-        "its stress errors are n/a.", "",
+        "scene, the same comparison and the verdict; YADE's bond forces go with them, and the "
+        "compare checks they are on the scene's bonds, every one once. YADE's sphere stresses "
+        "are not exported: its stress errors are n/a.", "",
         "| figure | demfem (standard law) | YADE |", "|---|---|---|"]
     for label, section, key in rows:
         lines.append(f"| {label} | {pct(ns.get(section, {}).get(key))} | "
@@ -127,7 +141,10 @@ def main():
               f"an out-of-balance ratio of {yade['unbalanced']:.1e}, demfem at its own "
               "tolerance), and both show the standard law's deficit in E and ν that the paper's "
               "improved law removes (`reports/dem-core.md`). The verdicts differ only where a "
-              "figure is n/a for YADE (no sphere stresses exported). "
+              "figure is n/a for YADE (no sphere stresses exported). On the same "
+              f"{len(fn_demfem)} bonds, YADE's normal forces differ from demfem's by "
+              f"{100 * bond_difference:.3f} % (relative L2 over the bonds; both `dem.h5` files, "
+              "`/bonds/normal_force`). "
               f"YADE's report: `{os.path.relpath(checked, ROOT)}/report.html` (not committed).", ""]
     path = os.path.join(ROOT, "reports", "yade-verification.md")
     open(path, "w").write("\n".join(lines))
