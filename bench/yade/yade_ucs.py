@@ -123,15 +123,17 @@ force_bottom = -sum(O.forces.f(i)[2] for i in bottom)
 moved = O.bodies[top[0]].state.pos[2] - x[top[0]][2] - (O.bodies[bottom[0]].state.pos[2] - x[bottom[0]][2])
 eps = -moved / box[2]
 E_macro = 0.5 * (force_top + force_bottom) / (box[0] * box[1]) / eps
-# per-bond forces in demfem's order and sign (normal: compression positive; tangential: on i)
+# per-bond forces in demfem's order and sign (normal: compression positive; tangential: on i).
+# YADE's laws apply -(normalForce + shearForce) to id1 and +(...) to id2, with geom.normal from
+# id1 to id2 and normalForce = k_n u_n normal (u_n > 0 in compression).
 index = {(int(i), int(j)): k for k, (i, j) in enumerate(pairs)}
 normal = np.zeros(len(pairs))
 tangential = np.zeros((len(pairs), 3))
 for inter in real:
     k = index[(min(inter.id1, inter.id2), max(inter.id1, inter.id2))]
-    sign = 1.0 if inter.id1 < inter.id2 else -1.0
-    normal[k] = -inter.phys.normalForce.dot(inter.geom.normal) * 1.0
-    tangential[k] = [sign * c for c in inter.phys.shearForce]
+    on_i = -1.0 if inter.id1 < inter.id2 else 1.0  # i = the smaller id
+    normal[k] = inter.phys.normalForce.dot(inter.geom.normal)
+    tangential[k] = [on_i * c for c in inter.phys.shearForce]
 np.savez(result_path + ".forces.npz", normal=normal, tangential=tangential,
          position=np.array([list(b.state.pos) for b in O.bodies]))
 json.dump({"steps": steps, "wall_seconds": wall, "bonds": matched,
