@@ -38,10 +38,12 @@ dem::Packing make_packing(const Scene& scene, nlohmann::json* source = nullptr);
 // specimen.size from the packing's box where the scene leaves it to the file.
 void apply_packing_box(Scene& scene, const dem::Packing& packing);
 
-// The bonds of the packing (packing.bond_tolerance). packing.rattlers = refuse: refuses packings
-// with spheres without bonds or in several pieces. remove: drops the rattlers from `packing`
-// (dem/rattlers.h) and records them in `rattlers`; refuses a packing with no piece, or with
-// several pieces, reaching both platens.
+// The bonds of the packing (packing.bond_tolerance). Either way, a packing the platens cannot
+// load (no ball reaches a platen, no bonded piece reaches both) is refused, naming packing.file
+// (FileError) or packing.kind (InputError). packing.rattlers = refuse: refuses packings with
+// spheres without bonds or in several pieces. remove: drops the rattlers from `packing`
+// (dem/rattlers.h) and records them in `rattlers`; refuses several pieces reaching both
+// platens.
 dem::BondList bonded_packing(const Scene& scene, dem::Packing& packing,
                              nlohmann::json* rattlers = nullptr);
 
