@@ -13,6 +13,7 @@
 #include "common/errors.h"
 #include "common/h5file.h"
 #include "dem/area_models.h"
+#include "dem/contact_law.h"
 #include "dem/explicit_solver.h"
 #include "dem/io.h"
 #include "dem/measure.h"
@@ -412,6 +413,27 @@ void apply_bond_forces(const std::string& path, const ForeignResult& r, const de
                       std::to_string(m.bonds.size()) + ")");
 }
 
+// Eq. 10 sphere stresses from the foreign bond forces, for a result that gives none: each bond
+// adds l n ⊗ F_i at both ends (l_j = −l_j n and F_j = −F_i give the same sign), over the
+// sphere's Eq. 11 volume, as demfem's kernel does with the paper's (mean) symmetrisation. Wall
+// bonds would carry no foreign force: a model with them gets nothing (empty).
+std::vector<SymTensor> stresses_from_bond_forces(const dem::UcsModel& m,
+                                                 const dem::DemState& state) {
+  if (!m.wall_bonds.empty()) return {};
+  std::vector<SymTensor> sum(m.spheres());
+  for (std::size_t b = 0; b < m.bonds.size(); ++b) {
+    const std::size_t i = std::size_t(m.bonds.i[b]), j = std::size_t(m.bonds.j[b]);
+    const Vec3 d = m.offset0[b] + state.u[j] - state.u[i];
+    const Vec3 n = (1.0 / norm(d)) * d;
+    const Vec3 on_i = state.tangential_force[b] - state.normal_force[b] * n;
+    sum[i] += m.branch_i[b] * dem::stress_contribution(n, on_i);
+    sum[j] += m.branch_j[b] * dem::stress_contribution(n, on_i);
+  }
+  std::vector<SymTensor> stress(m.spheres());
+  for (std::size_t s = 0; s < m.spheres(); ++s) stress[s] = dem::sphere_stress(m, s, sum[s]);
+  return stress;
+}
+
 json finite_or_null(double x) {
   return std::isfinite(x) ? json(x) : json(nullptr);
 }
@@ -477,6 +499,15 @@ json compare_foreign_result(RunContext& ctx, const std::string& result_file) {
   if (!r.stress.empty()) state.stress = r.stress;
   const bool bond_forces = !r.bond_force.empty();
   if (bond_forces) apply_bond_forces(result_file, r, model, state);
+  std::string stress_source = r.stress.empty() ? "" : "the result";
+  if (r.stress.empty() && bond_forces) {
+    std::vector<SymTensor> from_bonds = stresses_from_bond_forces(model, state);
+    if (!from_bonds.empty()) {
+      state.stress = std::move(from_bonds);
+      stress_source = "its bond forces (Eq. 10)";
+    }
+  }
+  const bool stresses = !stress_source.empty();
   dem::MeasureOptions mopt;
   mopt.strain = scene.load.strain;
   mopt.bond_inclination_min_deg = scene.measure.bond_inclination_min_deg;
@@ -493,7 +524,8 @@ json compare_foreign_result(RunContext& ctx, const std::string& result_file) {
   json d;
   d["foreign"] = {{"file", result_file},
                   {"code", r.code},
-                  {"stresses", !r.stress.empty()},
+                  {"stresses", stresses},
+                  {"stress_source", stresses ? json(stress_source) : json(nullptr)},
                   {"bond_forces", bond_forces}};
   d["stable"] = true;
   d["spheres"] = packing.size();
@@ -529,12 +561,16 @@ json compare_foreign_result(RunContext& ctx, const std::string& result_file) {
   for (const auto& [key, why] : m.undefined) undefined[key] = why;
   if (!std::isfinite(E_interior) && !undefined.contains("E_interior"))
     undefined["E_interior"] = "the foreign result has no reaction attribute";
-  if (r.stress.empty()) undefined["stress"] = "the foreign result has no /spheres/stress";
+  if (!stresses)
+    undefined["stress"] = bond_forces ? "the foreign result has no sphere stresses, and its bond "
+                                        "forces leave out the platens' wall bonds"
+                                      : "the foreign result has neither sphere stresses nor bond "
+                                        "forces";
   d["undefined"] = undefined;
   summary["dem"] = d;
   summary["fem"] = run_fem_stage(ctx, packing);
   summary["compare"] = run_compare_stage(ctx.out_dir, scene, summary);
-  if (r.stress.empty())
+  if (!stresses)
     for (const char* key : {"stress_error_l2", "stress_error_l2_interior", "stress_zz_mean_error"})
       summary["compare"][key] = nullptr;
   return summary;

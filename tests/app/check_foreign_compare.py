@@ -1,7 +1,8 @@
 """Another code's DEM result through the harness (demfem compare --dem, docs/compare.md): a demfem
 run's dem.h5 exported to the foreign layouts (docs/formats.md, "Foreign DEM results"), HDF5 and
 text, with its bond forces, gives the same field and macro errors as the native compare, to
-round-off, and the same bond forces in dem.h5; a result that does not belong to the scene (other
+round-off, and the same bond forces in dem.h5; bond forces without sphere stresses give the
+native stress errors (Eq. 10 from the forces); a result that does not belong to the scene (other
 E, moved centres, a field run at another strain, a bond the packing does not have, a bond
 missing) is refused with one line, exit 3, and no output; a bad text file is refused naming its
 line and column."""
@@ -42,12 +43,13 @@ def bond_forces_on_i(d):
     return pairs, d["bonds/tangential_force"][...] - d["bonds/normal_force"][...][:, None] * n
 
 
-def export(path, E=None, strain=None, shift=0.0, scale=1.0):
+def export(path, E=None, strain=None, shift=0.0, scale=1.0, stress=True):
     with h5py.File(os.path.join(native, "dem.h5"), "r") as d, h5py.File(path, "w") as f:
         f["spheres/position"] = d["spheres/position"][...] + shift
         f["spheres/radius"] = d["spheres/radius"][...]
         f["spheres/displacement"] = scale * d["spheres/displacement"][...]
-        f["spheres/stress"] = d["spheres/stress"][...]
+        if stress:
+            f["spheres/stress"] = d["spheres/stress"][...]
         f["bonds/pairs"], f["bonds/force"] = bond_forces_on_i(d)
         sc = ns["demfem"]["scene"]
         f.attrs["E"] = E if E is not None else sc["material"]["E"]
@@ -132,6 +134,19 @@ if ts:
                   f"max difference {np.abs(x - y).max() if x.shape == y.shape else x.shape} of {scale}")
 if fs:
     check("hdf5: bond forces recorded", fs["dem"]["foreign"]["bond_forces"] is True)
+
+# Bond forces without sphere stresses: the stresses from them (Eq. 10) are the native ones.
+no_stress = os.path.join(out, "foreign_no_stress.h5")
+export(no_stress, stress=False)
+p, bs, _ = foreign("foreign_no_stress", no_stress)
+check("bond forces only: exit 0", p.returncode == 0, p.stderr.strip())
+if bs:
+    check("bond forces only: stresses from them", bs["dem"]["foreign"]["stress_source"]
+          == "its bond forces (Eq. 10)", json.dumps(bs["dem"]["foreign"]))
+    for key in ["stress_error_l2", "stress_error_l2_interior", "stress_zz_mean_error"]:
+        a, b = ns["compare"].get(key), bs["compare"].get(key)
+        ok = a is not None and b is not None and abs(a - b) <= 1e-6 * max(abs(a), 1e-12)
+        check(f"bond forces only: same {key}", ok, f"native {a} from bond forces {b}")
 
 first_row = lines.index(next(l for l in lines if l.startswith("spheres"))) + 1
 bond_header = lines.index("bonds i j fx fy fz")
