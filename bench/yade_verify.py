@@ -104,6 +104,8 @@ def main():
             ("displacement error L2, interior", "compare", "displacement_error_l2_interior"),
             ("displacement error max", "compare", "displacement_error_max"),
             ("strain error L2", "compare", "strain_error_l2"),
+            ("stress error L2", "compare", "stress_error_l2"),
+            ("stress error L2, interior", "compare", "stress_error_l2_interior"),
             ("ν field error RMS (per bond)", "compare", "nu_field_error_rms")]
     # The same bonds in both dem.h5 files (the compare refuses any other): their forces compared.
     with h5py.File(os.path.join(native, "dem.h5"), "r") as a, \
@@ -111,6 +113,9 @@ def main():
         fn_demfem, fn_yade = a["bonds/normal_force"][...], b["bonds/normal_force"][...]
     bond_difference = np.linalg.norm(fn_yade - fn_demfem) / np.linalg.norm(fn_demfem)
     d = ns["dem"]
+    differ = sorted(set(ns["verdict"]["failed"]) ^ set(ys["verdict"]["failed"]))
+    verdict_note = ("The verdicts are the same." if not differ else
+                    "The verdicts differ in " + ", ".join(differ) + ".")
     diffs = [abs(ns[sec][key] - ys[sec][key]) for _, sec, key in rows
              if isinstance(ns.get(sec, {}).get(key), float) and isinstance(ys.get(sec, {}).get(key), float)]
     lines = [
@@ -128,7 +133,8 @@ def main():
         "`demfem compare --dem` puts them through the fingerprint check, the FEM of the same "
         "scene, the same comparison and the verdict; YADE's bond forces go with them, and the "
         "compare checks they are on the scene's bonds, every one once. YADE's sphere stresses "
-        "are not exported: its stress errors are n/a.", "",
+        "are not exported: the compare makes them from its bond forces (Eq. 10, "
+        "`docs/formats.md`) as demfem makes its own.", "",
         "| figure | demfem (standard law) | YADE |", "|---|---|---|"]
     for label, section, key in rows:
         lines.append(f"| {label} | {pct(ns.get(section, {}).get(key))} | "
@@ -140,8 +146,8 @@ def main():
               f"difference between them is {100 * max(diffs):.3f} percentage points (YADE stops at "
               f"an out-of-balance ratio of {yade['unbalanced']:.1e}, demfem at its own "
               "tolerance), and both show the standard law's deficit in E and ν that the paper's "
-              "improved law removes (`reports/dem-core.md`). The verdicts differ only where a "
-              "figure is n/a for YADE (no sphere stresses exported). On the same "
+              "improved law removes (`reports/dem-core.md`). "
+              f"{verdict_note} On the same "
               f"{len(fn_demfem)} bonds, YADE's normal forces differ from demfem's by "
               f"{100 * bond_difference:.3f} % (relative L2 over the bonds; both `dem.h5` files, "
               "`/bonds/normal_force`). "
