@@ -9,7 +9,7 @@ add_custom_target(demfem_commit_id
                   BYPRODUCTS ${DEMFEM_COMMIT_SOURCE}
                   COMMENT "" VERBATIM)
 
-add_library(demfem_pipeline STATIC pipeline.cc wave_stage.cc sweep.cc verdict.cc foreign_compare.cc mpi_session.cc cost_estimate.cc ${DEMFEM_COMMIT_SOURCE})
+add_library(demfem_pipeline STATIC pipeline.cc wave_stage.cc sweep.cc sweep_queue.cc case_process.cc verdict.cc foreign_compare.cc mpi_session.cc cost_estimate.cc ${DEMFEM_COMMIT_SOURCE})
 add_dependencies(demfem_pipeline demfem_commit_id)
 target_include_directories(demfem_pipeline PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(demfem_pipeline PUBLIC demfem_compare demfem_dem_io demfem_dem demfem_common demfem_h5 MPI::MPI_C)

@@ -24,9 +24,10 @@
 #include "apps/foreign_compare.h"
 #include "apps/mpi_session.h"
 #include "apps/pipeline.h"
-#include "apps/wave_stage.h"
 #include "apps/sweep.h"
+#include "apps/sweep_queue.h"
 #include "apps/verdict.h"
+#include "apps/wave_stage.h"
 #include "common/atomic_file.h"
 #include "common/errors.h"
 #include "common/h5file.h"
@@ -55,6 +56,10 @@ bool out_given = false;
 std::string default_output(const std::string& out, const std::string& input) {
   return out_given ? out : (fs::path("out") / fs::path(input).stem()).string();
 }
+
+// `run --case-rank R` (hidden): the run is a sweep's case, started by rank R
+// (apps/case_process.h); its summary.json says so as demfem.case_rank.
+int case_rank = -1;
 
 // The checkpoint beside the output directory is replaced only if this tool wrote it.
 void check_checkpoint_target(const std::string& path) {
@@ -318,11 +323,12 @@ void print_wave_result(const json& summary) {
                   d["instability"].get<std::string>().c_str());
       continue;
     }
-    std::printf("%s: wave speed %s (front), %s (long-wave) against the continuum's; energy drift "
-                "after the pulse %s; %ld steps, %.2f s\n",
-                model, percent(d, "speed_error").c_str(), percent(d, "speed_long_wave_error").c_str(),
-                percent(d["energy"], "drift_after_pulse").c_str(), d["steps"].get<long>(),
-                d["wall_seconds"].get<double>());
+    std::printf(
+        "%s: wave speed %s (front), %s (long-wave) against the continuum's; energy drift "
+        "after the pulse %s; %ld steps, %.2f s\n",
+        model, percent(d, "speed_error").c_str(), percent(d, "speed_long_wave_error").c_str(),
+        percent(d["energy"], "drift_after_pulse").c_str(), d["steps"].get<long>(),
+        d["wall_seconds"].get<double>());
   }
   if (summary.contains("compare")) {
     const json& c = summary["compare"];
@@ -332,11 +338,11 @@ void print_wave_result(const json& summary) {
       std::snprintf(text, sizeof text, "%.3g", c[key].get<double>());
       return std::string(text);
     };
-    std::printf("compare: station displacement L2 DEM-FEM %s, DEM-d'Alembert %s, "
-                "FEM-d'Alembert %s (worst station)\n",
-                fraction("displacement_l2_max").c_str(),
-                fraction("dem_exact_displacement_l2_max").c_str(),
-                fraction("fem_exact_displacement_l2_max").c_str());
+    std::printf(
+        "compare: station displacement L2 DEM-FEM %s, DEM-d'Alembert %s, "
+        "FEM-d'Alembert %s (worst station)\n",
+        fraction("displacement_l2_max").c_str(), fraction("dem_exact_displacement_l2_max").c_str(),
+        fraction("fem_exact_displacement_l2_max").c_str());
   }
 }
 
@@ -380,6 +386,7 @@ int run_scene(const std::string& scene_path, const std::string& out_dir, Stages 
 
   json summary;
   summary["demfem"] = provenance(ctx);
+  if (case_rank >= 0) summary["demfem"]["case_rank"] = case_rank;
   const auto stop_here = [&] {
     if (stop_requested) throw InterruptedError("interrupted; nothing was moved into " + out_dir);
   };
@@ -409,8 +416,7 @@ int run_scene(const std::string& scene_path, const std::string& out_dir, Stages 
   if (is_wave_scene(ctx.scene)) {
     if (stages.dem && mpi.rank() == 0 && summary["dem"].value("stable", false))
       summary["compare"] = run_wave_compare_stage(ctx.out_dir, ctx.scene);
-  } else if (stages.dem && stages.fem && mpi.rank() == 0 &&
-             summary["dem"].value("stable", false)) {
+  } else if (stages.dem && stages.fem && mpi.rank() == 0 && summary["dem"].value("stable", false)) {
     // No dem.h5 (output.fields off, or a run stopped before its ramp ended): nothing to compare,
     // and that is said, not an error.
     if (fs::exists(ctx.out_dir + "/dem.h5"))
@@ -475,76 +481,123 @@ int run_scene(const std::string& scene_path, const std::string& out_dir, Stages 
   return verdict_status(summary, fail_on_verdict);
 }
 
-// `demfem sweep SWEEP.json`: every case validated first, then run in order into
-// OUT/cases/NNN/; OUT/sweep.json and sweep.csv at the end. The whole sweep is staged like a run:
-// OUT appears complete or not at all. A case whose solver fails is a row with its error.
+// The line printed as a case ends.
+std::string case_result_text(const json& row) {
+  if (row.contains("error")) return "error: " + row["error"].get<std::string>();
+  if (row.contains("dem.stable") && !row["dem.stable"].get<bool>())
+    return row.value("dem.solver", "") == "static"
+               ? "static solver did not converge"
+               : "UNSTABLE at step " + std::to_string(row.value("dem.unstable_step", 0L));
+  if (row.contains("dem.speed_error"))
+    return "wave speed " + percent(row, "dem.speed_error") + " (front), " +
+           percent(row, "dem.speed_long_wave_error") + " (long-wave)";
+  if (row.contains("dem.E_error"))
+    return "E " + percent(row, "dem.E_error") + ", nu faces " + percent(row, "dem.nu_faces_error");
+  if (row.contains("fem.E_macro"))
+    return "fem E_macro " + std::to_string(row["fem.E_macro"].get<double>());
+  return "";
+}
+
+// Rank 0's outcome of a sweep step, told to every rank: a rank > 0 ends with the same status
+// (rank 0 alone prints the message).
+constexpr long step_ok = 0, step_failed = 1, step_interrupted = 2;
+
+// `demfem sweep SWEEP.json`: every case validated first (rank 0), then run into
+// OUT/cases/NNN/, each as a child process `demfem run` on the rank that took it (apps/
+// sweep_queue.h: one rank without mpirun, N with `mpirun -np N`); OUT/sweep.json and sweep.csv
+// at the end. The whole sweep is staged like a run: OUT appears complete or not at all. A case
+// that fails or whose process dies is a row with its error.
 int run_sweep(const std::string& sweep_path, const std::string& out_dir, const MpiSession& mpi) {
-  if (mpi.size() > 1) throw InputError("", "sweep runs on one rank (its cases run one at a time)");
-  const Sweep sweep = read_sweep(sweep_path);
-  std::vector<std::string> inputs{sweep_path};
-  for (const SweepCase& c : sweep.cases)
-    for (const char* key : {"/packing/file", "/dem/area_file"}) {
-      const json::json_pointer ptr(key);
-      if (c.scene.contains(ptr) && c.scene[ptr].is_string())
-        inputs.push_back(c.scene[ptr].get<std::string>());
+  const bool root = mpi.rank() == 0;
+  // A rank > 0 learns how rank 0's step went; rank 0 rethrows what stopped it.
+  auto agree = [&mpi](const std::function<void()>& step) {
+    std::exception_ptr failure;
+    long outcome = step_ok;
+    if (mpi.rank() == 0) try {
+        step();
+      } catch (const InterruptedError&) {
+        failure = std::current_exception();
+        outcome = step_interrupted;
+      } catch (...) {
+        failure = std::current_exception();
+        outcome = step_failed;
+      }
+    outcome = mpi.broadcast(outcome);
+    if (failure) std::rethrow_exception(failure);
+    return outcome;
+  };
+  auto quiet_status = [](long outcome) {
+    return outcome == step_interrupted ? exit_interrupted : exit_ok;
+  };
+
+  Sweep sweep;
+  long outcome = agree([&] {
+    sweep = read_sweep(sweep_path);
+    std::vector<std::string> inputs{sweep_path};
+    for (const SweepCase& c : sweep.cases)
+      for (const char* key : {"/packing/file", "/dem/area_file"}) {
+        const json::json_pointer ptr(key);
+        if (c.scene.contains(ptr) && c.scene[ptr].is_string())
+          inputs.push_back(c.scene[ptr].get<std::string>());
+      }
+    check_output_directory(out_dir, inputs);
+    for (const SweepCase& c : sweep.cases) {  // every case fits, before the first runs
+      const Scene s = parse_scene(c.scene, sweep_path);
+      check_cost(s, estimate_cost(s, s.dem.enabled, s.dem.area_model == "exact", s.fem_enabled));
     }
-  check_output_directory(out_dir, inputs);
-  for (const SweepCase& c : sweep.cases) {  // every case fits, before the first runs
-    const Scene s = parse_scene(c.scene, sweep_path);
-    check_cost(s, estimate_cost(s, s.dem.enabled, s.dem.area_model == "exact", s.fem_enabled));
+  });
+  if (outcome != step_ok) return quiet_status(outcome);
+
+  // The staging folder's name is agreed by every rank; only rank 0 creates it.
+  std::optional<StagedOutput> staged;
+  std::exception_ptr staging_failure;
+  try {
+    staged.emplace(out_dir, mpi, "sweep");
+  } catch (...) {
+    staging_failure = std::current_exception();
   }
-  StagedOutput staged(out_dir, mpi, "sweep");
-  fs::create_directories(staged.dir() + "/cases");
-  std::vector<json> rows;
+  std::vector<SweepJob> jobs;
+  outcome = agree([&] {
+    if (staging_failure) std::rethrow_exception(staging_failure);
+    fs::create_directories(staged->dir() + "/cases");
+    for (std::size_t k = 0; k < sweep.cases.size(); ++k) {
+      const SweepCase& c = sweep.cases[k];
+      SweepJob job{k, staged->dir() + "/cases/" + c.id + ".json", staged->dir() + "/cases/" + c.id};
+      write_file_atomically(job.scene_file, c.scene.dump(2) + "\n");
+      jobs.push_back(std::move(job));
+    }
+  });
+  if (outcome != step_ok) return quiet_status(outcome);
   const auto sweep_start = std::chrono::steady_clock::now();
-  for (std::size_t k = 0; k < sweep.cases.size(); ++k) {
-    const SweepCase& c = sweep.cases[k];
-    const std::string scene_file = staged.dir() + "/cases/" + c.id + ".json";
-    const std::string case_dir = staged.dir() + "/cases/" + c.id;
-    write_file_atomically(scene_file, c.scene.dump(2) + "\n");
-    const auto start = std::chrono::steady_clock::now();
-    json row;
-    auto elapsed = [&start] {
-      return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    };
-    try {
-      run_scene(scene_file, case_dir, Stages{true, false, true, false, true}, true, mpi, {}, false);
-      std::ifstream in(case_dir + "/summary.json");
-      row = sweep_row(c, json::parse(in), elapsed());
-    } catch (const InterruptedError&) {
-      throw InterruptedError("sweep interrupted at case " + c.id + "; nothing was moved into " +
-                             out_dir);
-    } catch (const std::exception& e) {
-      // A case that fails (solver, file, memory) is a row with its error; the sweep goes on.
-      row = sweep_row(c, json::object(), elapsed());
-      row["error"] = e.what();
-    }
-    if (stop_requested)
-      throw InterruptedError("sweep interrupted after case " + c.id + "; nothing was moved into " +
-                             out_dir);
-    std::string result;
-    if (row.contains("error"))
-      result = "error: " + row["error"].get<std::string>();
-    else if (row.contains("dem.stable") && !row["dem.stable"].get<bool>())
-      result = row.value("dem.solver", "") == "static"
-                   ? "static solver did not converge"
-                   : "UNSTABLE at step " + std::to_string(row.value("dem.unstable_step", 0L));
-    else if (row.contains("dem.speed_error"))
-      result = "wave speed " + percent(row, "dem.speed_error") + " (front), " +
-               percent(row, "dem.speed_long_wave_error") + " (long-wave)";
-    else if (row.contains("dem.E_error"))
-      result =
-          "E " + percent(row, "dem.E_error") + ", nu faces " + percent(row, "dem.nu_faces_error");
-    else if (row.contains("fem.E_macro"))
-      result = "fem E_macro " + std::to_string(row["fem.E_macro"].get<double>());
-    std::printf("[%zu/%zu] %s: %s, %.2f s\n", k + 1, sweep.cases.size(),
-                c.scene["description"].get<std::string>().c_str(), result.c_str(),
-                row["case_seconds"].get<double>());
-    std::fflush(stdout);
-    rows.push_back(std::move(row));
+  if (!root) {
+    serve_cases();
+    return quiet_status(agree({}));
   }
-  write_sweep_tables(staged.dir(), sweep, rows);
-  staged.commit();
+  std::vector<json> rows(sweep.cases.size());
+  outcome = agree([&] {
+    std::size_t done = 0;
+    auto take = [&](const CaseReport& r) {
+      const SweepCase& c = sweep.cases[r.index];
+      json row = sweep_row(c, r.outcome.finished ? r.summary : json::object(), r.outcome.seconds);
+      // A case that fails (solver, file, memory, its process killed) is a row with its error;
+      // the sweep goes on.
+      if (!r.outcome.finished) row["error"] = r.outcome.error;
+      row["case_rank"] = r.rank;
+      std::printf("[%zu/%zu] %s: %s, %.2f s\n", ++done, sweep.cases.size(),
+                  c.scene["description"].get<std::string>().c_str(), case_result_text(row).c_str(),
+                  row["case_seconds"].get<double>());
+      std::fflush(stdout);
+      rows[r.index] = std::move(row);
+    };
+    std::vector<std::size_t> cut;
+    if (!distribute_cases(jobs, take, cut)) {
+      std::string at;
+      for (std::size_t k : cut) at += (at.empty() ? " at case " : ", ") + sweep.cases[k].id;
+      throw InterruptedError("sweep interrupted" + at + "; nothing was moved into " + out_dir);
+    }
+    write_sweep_tables(staged->dir(), sweep, rows);
+    staged->commit();
+  });
   std::printf(
       "wrote %s/sweep.json and sweep.csv: %zu cases in %.1f s\n", out_dir.c_str(), rows.size(),
       std::chrono::duration<double>(std::chrono::steady_clock::now() - sweep_start).count());
@@ -597,6 +650,9 @@ int main(int argc, char** argv) {
   bool fail_on_verdict = false;
   run->add_flag("--fail-on-verdict", fail_on_verdict,
                 "exit status 6 when the verdict fails (docs/cli.md)");
+  run->add_option("--case-rank", case_rank, "a sweep's case, run by this rank")
+      ->check(CLI::NonNegativeNumber)
+      ->group("");  // set by `demfem sweep`, not by users
 
   auto* dem_cmd = app.add_subcommand("dem", "run the DEM stage alone");
   dem_cmd->add_option("scene", scene, "scene file (JSON)")->required();

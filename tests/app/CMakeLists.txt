@@ -49,6 +49,18 @@ add_test(NAME app.sweep
                  ${CMAKE_CURRENT_SOURCE_DIR}/small_staggered.json ${CMAKE_CURRENT_BINARY_DIR}/sweep
                  ${PROJECT_SOURCE_DIR}/scripts/check-report-browser)
 set_tests_properties(app.sweep PROPERTIES TIMEOUT 120)
+# The sweep on two ranks (CI runs as root): the same rows as one rank, a failing and a killed case
+# as rows, an interrupted sweep leaves nothing.
+find_program(DEMFEM_MPIRUN NAMES mpirun mpiexec)
+if(DEMFEM_MPIRUN)
+  add_test(NAME app.sweep_ranks
+           COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_sweep_ranks.py ${DEMFEM_EXE}
+                   ${CMAKE_CURRENT_SOURCE_DIR}/small_staggered.json
+                   ${CMAKE_CURRENT_SOURCE_DIR}/kill_staggered.json
+                   ${CMAKE_CURRENT_SOURCE_DIR}/bad_packings/two_pieces.h5
+                   ${CMAKE_CURRENT_BINARY_DIR}/sweep_ranks ${DEMFEM_MPIRUN})
+  set_tests_properties(app.sweep_ranks PROPERTIES TIMEOUT 180 PROCESSORS 2 LABELS mpi)
+endif()
 add_test(NAME app.help COMMAND ${DEMFEM_EXE} --help)
 set_tests_properties(app.unstable_is_reported app.help PROPERTIES TIMEOUT 120)
 if(TARGET demfem_power)
