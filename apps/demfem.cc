@@ -6,6 +6,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -591,6 +592,7 @@ int run_sweep(const std::string& sweep_path, const std::string& out_dir, const M
     };
     std::vector<std::size_t> cut;
     if (!distribute_cases(jobs, take, cut)) {
+      std::sort(cut.begin(), cut.end());
       std::string at;
       for (std::size_t k : cut) at += (at.empty() ? " at case " : ", ") + sweep.cases[k].id;
       throw InterruptedError("sweep interrupted" + at + "; nothing was moved into " + out_dir);

@@ -106,7 +106,7 @@ assert leftovers(one) == [] and leftovers(two) == []
 print("2 ranks: 4 rows equal to one rank's, case 002 an error row (%s)" % error)
 
 # 2. A case process killed with SIGKILL: its row says so, the other cases complete.
-slow = {"material.nu": 0.25}
+slow = {"dem.time_step_factor": 0.05}  # six times the steps: still running when killed
 sweep = write_sweep("kill", [{"dem.law": "improved"}, slow, {"dem.law": "standard"}],
                     base=slow_scene)
 killed = out + "_killed"
