@@ -59,7 +59,8 @@ if(DEMFEM_MPIRUN)
                    ${CMAKE_CURRENT_SOURCE_DIR}/kill_staggered.json
                    ${CMAKE_CURRENT_SOURCE_DIR}/bad_packings/two_pieces.h5
                    ${CMAKE_CURRENT_BINARY_DIR}/sweep_ranks ${DEMFEM_MPIRUN})
-  set_tests_properties(app.sweep_ranks PROPERTIES TIMEOUT 180 PROCESSORS 2 LABELS mpi)
+  set_tests_properties(app.sweep_ranks PROPERTIES TIMEOUT 180 PROCESSORS 2 LABELS mpi
+                       ENVIRONMENT "DEMFEM_BUILT_WITH=${DEMFEM_BUILT_WITH}")
 endif()
 add_test(NAME app.help COMMAND ${DEMFEM_EXE} --help)
 set_tests_properties(app.unstable_is_reported app.help PROPERTIES TIMEOUT 120)

@@ -1,10 +1,10 @@
-"""`mpirun -np 2 demfem sweep` against one rank: a sweep of four small cases, one of which fails
+"""`mpirun -np 2 demfem sweep` against one rank: a sweep of small cases, one of which fails
 while running (a packing in two pieces with `packing.rattlers = refuse`: it passes validation and
-is refused by the bond step) and one that is unstable, gives the same sweep.csv rows on two ranks
-as on one (timing and rank columns aside), the failing case an error row, both ranks running
-cases and each case's summary.json naming its rank. A case process killed with SIGKILL is a
-failed row and the other cases complete; a sweep interrupted (SIGINT to mpirun, SIGTERM to a
-one-rank sweep) leaves no output and no staging folder."""
+is refused by the bond step), one that is unstable and one with the FEM (where built), gives the
+same sweep.csv rows on two ranks as on one (timing and rank columns aside), the failing case an
+error row, both ranks running cases and each case's summary.json naming its rank. A case process
+killed with SIGKILL is a failed row and the other cases complete; a sweep interrupted (SIGINT to
+mpirun, SIGTERM to a one-rank sweep) leaves no output and no staging folder."""
 import csv
 import json
 import os
@@ -74,8 +74,15 @@ def wait_for_case(suffix, deadline=30):
 # 1. Four cases on one rank and on two ranks: the same rows.
 failing = {"packing": {"kind": "file", "file": os.path.abspath(two_pieces), "rattlers": "refuse"},
            "specimen.size": [0.06, 0.06, 0.06]}
-sweep = write_sweep("ranks", [{"dem.law": "standard"}, {"dem.law": "improved"}, failing,
-                              {"dem.time_step_factor": 3.0}])
+cases = [{"dem.law": "standard"}, {"dem.law": "improved"}, failing, {"dem.time_step_factor": 3.0}]
+# A case with the FEM: its deal.II run is collective over the case process's own MPI world
+# (a build without deal.II, as scripts/sanitize makes, leaves it out).
+with_fem = "fem" in os.environ.get("DEMFEM_BUILT_WITH", "").split(",")
+if with_fem:
+    cases.append({"fem.enabled": True})
+else:
+    print("skipped the FEM case: this build has no FEM stage")
+sweep = write_sweep("ranks", cases)
 one, two = out + "_one", out + "_two"
 for d in (one, two):
     shutil.rmtree(d, ignore_errors=True)
@@ -85,15 +92,17 @@ assert res.returncode == 0, res.stderr
 res = subprocess.run(ranks2 + [exe, "sweep", sweep, "--out", two], capture_output=True,
                      text=True, timeout=120)
 assert res.returncode == 0, res.stdout + res.stderr
-assert sum(line.startswith("[") for line in res.stdout.splitlines()) == 4, res.stdout
+assert sum(line.startswith("[") for line in res.stdout.splitlines()) == len(cases), res.stdout
 rows_one, rows_two = csv_rows(one), csv_rows(two)
-assert len(rows_one) == 4 and rows_one == rows_two, (rows_one, rows_two)
+assert len(rows_one) == len(cases) and rows_one == rows_two, (rows_one, rows_two)
 table = json.load(open(os.path.join(two, "sweep.json")))["rows"]
-assert [r["case"] for r in table] == ["000", "001", "002", "003"]
+assert [r["case"] for r in table] == ["%03d" % k for k in range(len(cases))]
 error = table[2].get("error", "")
 assert "piece" in error, table[2]
 assert all("error" not in r for r in table[:2] + table[3:]), table
 assert table[3]["dem.stable"] is False and table[0]["dem.stable"] is True
+if with_fem:
+    assert table[4]["fem.dofs"] > 0 and abs(table[4]["compare.E_error_vs_fem"]) < 0.05, table[4]
 assert not os.path.exists(os.path.join(two, "cases", "002"))
 for r in table:
     assert r["case_rank"] in (0, 1), r
@@ -103,7 +112,7 @@ for r in table:
 assert {r["case_rank"] for r in table} == {0, 1}, [r["case_rank"] for r in table]
 assert {r["case_rank"] for r in json.load(open(os.path.join(one, "sweep.json")))["rows"]} == {0}
 assert leftovers(one) == [] and leftovers(two) == []
-print("2 ranks: 4 rows equal to one rank's, case 002 an error row (%s)" % error)
+print("2 ranks: %d rows equal to one rank's, case 002 an error row (%s)" % (len(cases), error))
 
 # 2. A case process killed with SIGKILL: its row says so, the other cases complete.
 slow = {"dem.time_step_factor": 0.05}  # six times the steps: still running when killed
