@@ -350,6 +350,7 @@ void print_wave_result(const json& summary) {
 int run_scene(const std::string& scene_path, const std::string& out_dir, Stages stages, bool quiet,
               const MpiSession& mpi, CheckpointOptions checkpoints = {}, bool print_result = true,
               bool fail_on_verdict = false) {
+  const auto run_start = std::chrono::steady_clock::now();
   RunContext ctx;
   ctx.checkpoint_path = output_path(out_dir).string() + ".checkpoint.h5";
   ctx.checkpoint_every = checkpoints.every;
@@ -430,6 +431,9 @@ int run_scene(const std::string& scene_path, const std::string& out_dir, Stages 
   if (stages.dem && !is_wave_scene(ctx.scene))
     summary["verdict"] = make_verdict(ctx.scene, summary);
   if (stop_requested) throw InterruptedError("interrupted; nothing was moved into " + out_dir);
+  // The run's own wall time, from reading the scene to the summary (a sweep's case_seconds).
+  summary["demfem"]["run_seconds"] =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - run_start).count();
   write_summary(ctx, summary);
   staged.commit();
   if (mpi.rank() == 0) {
@@ -579,7 +583,14 @@ int run_sweep(const std::string& sweep_path, const std::string& out_dir, const M
     std::size_t done = 0;
     auto take = [&](const CaseReport& r) {
       const SweepCase& c = sweep.cases[r.index];
-      json row = sweep_row(c, r.outcome.finished ? r.summary : json::object(), r.outcome.seconds);
+      // case_seconds is the run's own time, as when cases ran inside the sweep's process;
+      // case_process_seconds adds the process start.
+      const json summary = r.outcome.finished ? r.summary : json::object();
+      const json run_seconds =
+          summary.contains("demfem") ? summary["demfem"].value("run_seconds", json()) : json();
+      json row = sweep_row(c, summary,
+                           run_seconds.is_number() ? run_seconds.get<double>() : r.outcome.seconds);
+      row["case_process_seconds"] = r.outcome.seconds;
       // A case that fails (solver, file, memory, its process killed) is a row with its error;
       // the sweep goes on.
       if (!r.outcome.finished) row["error"] = r.outcome.error;
