@@ -114,6 +114,17 @@ assert {r["case_rank"] for r in json.load(open(os.path.join(one, "sweep.json")))
 assert leftovers(one) == [] and leftovers(two) == []
 print("2 ranks: %d rows equal to one rank's, case 002 an error row (%s)" % (len(cases), error))
 
+# A bad case is refused on two ranks as on one: rank 0's one line, exit 2, nothing written.
+bad = write_sweep("bad", [{"dem.law": "improved"}, {"material.nu": 0.7}])
+bad_out = out + "_bad"
+shutil.rmtree(bad_out, ignore_errors=True)
+res = subprocess.run(ranks2 + [exe, "sweep", bad, "--out", bad_out], capture_output=True,
+                     text=True, timeout=60)
+ours = [line for line in res.stderr.splitlines() if line.startswith("demfem")]
+assert res.returncode == 2 and len(ours) == 1 and "case 001" in ours[0], (res.returncode, ours)
+assert "material.nu" in ours[0] and not os.path.exists(bad_out) and leftovers(bad_out) == []
+print("2 ranks: a bad case refused (%s)" % ours[0])
+
 # 2. A case process killed with SIGKILL: its row says so, the other cases complete.
 slow = {"dem.time_step_factor": 0.05}  # six times the steps: still running when killed
 sweep = write_sweep("kill", [{"dem.law": "improved"}, slow, {"dem.law": "standard"}],
@@ -155,3 +166,4 @@ for name, command, sig in [("_int2", ranks2, signal.SIGINT), ("_int1", [], signa
     assert leftovers(target) == [], (name, leftovers(target))
     assert case_pids(".json") == [], "case processes outlived the sweep"
     print("interrupted%s: exit %d, nothing written" % (name, proc.returncode))
+shutil.rmtree(tmp, ignore_errors=True)
