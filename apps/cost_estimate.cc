@@ -50,10 +50,12 @@ double bonds_per_sphere(const std::string& kind) {
 // Trilinos matrix (81 couplings a Q1 row, 3 x 125 for Q2) + ML hierarchy + vectors; the
 // matrix-free multigrid stores no matrix. Q1 with AMG measured: 3380 B a DoF (824k DoFs) and
 // 3264 B (108k DoFs) beside a static DEM; rounded up. Q2 and the multigrid are not measured.
+#ifdef DEMFEM_HAVE_FEM
 double fem_bytes_per_dof(int degree, const std::string& solver) {
   if (solver == "gmg") return degree == 1 ? 600 : 1000;
   return degree == 1 ? 3400 : 8000;
 }
+#endif
 
 bool is_hdf5(const std::string& path) {
   std::ifstream in(path, std::ios::binary);

@@ -68,6 +68,7 @@ json energy_summary(const WaveHistories& h, const WavePulse& pulse) {
   return j;
 }
 
+#ifdef DEMFEM_HAVE_FEM
 struct WaveFemOptions {
   double cell_size = 0, time_step_factor = 0.5;
   int degree = 1;
@@ -93,7 +94,6 @@ WaveFemOptions wave_fem_options(const Scene& s) {
   return o;
 }
 
-#ifdef DEMFEM_HAVE_FEM
 // The deal.II bar of the scene: the same pulse, constraint and stations as the DEM's.
 fem::WaveBarParameters fem_wave_parameters(const Scene& s, const WaveSetup& w) {
   const WaveFemOptions fo = wave_fem_options(s);
