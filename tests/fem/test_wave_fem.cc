@@ -276,8 +276,7 @@ TEST(WaveBar, PulseAndImagesByHand) {
   EXPECT_DOUBLE_EQ(demfem::pulse_displacement(p.pulse, 3 * T), held);
   // z = 0 follows U(t) at all times, the images cancelling there.
   for (const double t : {0.3 * T, 5e-3, 9.1e-3})
-    EXPECT_NEAR(analytic_bar_displacement(p, 0, t), demfem::pulse_displacement(p.pulse, t),
-                1e-15);
+    EXPECT_NEAR(analytic_bar_displacement(p, 0, t), demfem::pulse_displacement(p.pulse, t), 1e-15);
   // Before the front, nothing; the direct wave at z = 1 m arrives at 1 ms.
   EXPECT_EQ(analytic_bar_displacement(p, 1.0, 0.999e-3), 0.0);
   EXPECT_NEAR(analytic_bar_velocity(p, 1.0, 1e-3 + T / 2), 2.0, 1e-12);
