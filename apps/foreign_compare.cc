@@ -434,14 +434,6 @@ std::vector<SymTensor> stresses_from_bond_forces(const dem::UcsModel& m,
   return stress;
 }
 
-json finite_or_null(double x) {
-  return std::isfinite(x) ? json(x) : json(nullptr);
-}
-
-double relative_error(double measured, double expected) {
-  return expected != 0 ? measured / expected - 1.0 : measured - expected;
-}
-
 }  // namespace
 
 json compare_foreign_result(RunContext& ctx, const std::string& result_file) {

@@ -48,15 +48,6 @@ namespace {
 
 using nlohmann::json;
 
-// JSON null instead of a non-finite number: no NaN ever reaches a table.
-json finite_or_null(double x) {
-  return std::isfinite(x) ? json(x) : json(nullptr);
-}
-
-double relative_error(double measured, double expected) {
-  return expected != 0 ? measured / expected - 1.0 : measured - expected;
-}
-
 #ifdef DEMFEM_HAVE_FEM
 std::vector<std::array<double, 3>> centres_of(const dem::Packing& p) {
   std::vector<std::array<double, 3>> c(p.size());

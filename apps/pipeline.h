@@ -2,6 +2,7 @@
 // summary. Each stage writes what the next one reads into the run directory.
 #pragma once
 
+#include <cmath>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -26,6 +27,16 @@ struct RunContext {
   const volatile int* stop = nullptr;
   std::string scene_fingerprint;
 };
+
+// JSON null instead of a non-finite number: no NaN ever reaches a table.
+inline nlohmann::json finite_or_null(double x) {
+  return std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(nullptr);
+}
+
+// measured / expected − 1 (the difference itself where expected is 0).
+inline double relative_error(double measured, double expected) {
+  return expected != 0 ? measured / expected - 1.0 : measured - expected;
+}
 
 // Checks everything that can be checked before any output exists: the scene (done by
 // read_scene), the FEM section, input files. Throws InputError / FileError.

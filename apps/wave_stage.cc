@@ -22,10 +22,6 @@ using json = nlohmann::json;
 
 namespace {
 
-json finite_or_null(double x) {
-  return std::isfinite(x) ? json(x) : json(nullptr);
-}
-
 double mean_diameter(const dem::Packing& p) {
   double sum = 0;
   for (double r : p.radius) sum += 2 * r;
@@ -261,8 +257,7 @@ json run_wave_dem_stage(const RunContext& ctx, const dem::Packing& packing, dem:
   o.station_width = mean_diameter(packing);
   o.time_step_factor = s.dem.time_step_factor;
   o.stop = ctx.stop;
-  const double dt = o.time_step_factor * dem::critical_time_step(model);
-  o.record_every = std::max(1L, long(std::floor(w.record_interval / dt)));
+  o.record_interval = w.record_interval;
   const bool show = ctx.progress && ctx.mpi_rank == 0;
   auto progress = [show](long step, long total) {
     if (show) std::fprintf(stderr, "\rdem wave step %8ld of %ld   ", step, total);

@@ -75,6 +75,7 @@ WaveResult run_wave(const UcsModel& model, const WaveOptions& o, const WaveProgr
   r.time_step = dt;
   if (!(dt > 0)) throw std::invalid_argument("the bond network has no stiffness");
   const long steps = long(std::ceil(o.end_time / dt));
+  const long record_every = std::max(1L, long(std::floor(o.record_interval / dt)));
   const std::vector<StationWeights> stations = station_weights(model, o);
   std::vector<char> driven(ns, 0);
   for (std::size_t i = 0; i < ns; ++i) driven[i] = model.platen[i] < 0;
@@ -112,6 +113,7 @@ WaveResult run_wave(const UcsModel& model, const WaveOptions& o, const WaveProgr
     // The driven end moves by U(t_{n+1}) − U(t_n) in the step, so that it sits exactly on U.
     const double driven_velocity =
         (pulse_displacement(o.pulse, t + dt) - pulse_displacement(o.pulse, t)) / dt;
+    const bool record = n % record_every == 0;
     double kinetic = 0, elastic = 0, power = 0;
     for (std::size_t i = 0; i < ns; ++i) {
       v_before[i] = s.v[i];
@@ -125,10 +127,12 @@ WaveResult run_wave(const UcsModel& model, const WaveOptions& o, const WaveProgr
         power += f * 0.5 * (pulse_component(v, dir) + pulse_component(v_before[i], dir));
       }
       s.v[i] = v;
-      kinetic += 0.5 * model.mass[i] * dot(v_before[i], v);
-      elastic -= 0.5 * dot(s.force[i], s.u[i]);
+      if (record) {  // the energies are only read on the samples
+        kinetic += 0.5 * model.mass[i] * dot(v_before[i], v);
+        elastic -= 0.5 * dot(s.force[i], s.u[i]);
+      }
     }
-    if (n % o.record_every == 0) {
+    if (record) {
       r.time.push_back(t);
       for (std::size_t k = 0; k < stations.size(); ++k) {
         double u = 0, v = 0;

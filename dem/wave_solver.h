@@ -25,7 +25,7 @@ struct WaveOptions {
   std::vector<double> station_z;       // receiver heights, m
   double station_width = 0;            // hat half-width of a station's average, m (> 0)
   double time_step_factor = 0.3;       // dt = factor · 2 / ω_max (dem::critical_time_step)
-  long record_every = 1;               // steps between samples
+  double record_interval = 0;          // s between samples, rounded down to steps (0: every step)
   double blowup_factor = 100.0;        // |u| > factor · U(T) means the run exploded
   const volatile int* stop = nullptr;  // raised by a signal: the run ends as interrupted
   // Per sphere, the displacement at t = 0 (empty: at rest): a mode shape, for the lattice

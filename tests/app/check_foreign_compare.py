@@ -8,23 +8,16 @@ missing) is refused with one line, exit 3, and no output; a bad text file is ref
 line and column."""
 import json
 import os
-import shutil
 import subprocess
 import sys
 
 import h5py
 import numpy as np
 
+from checks import check, finish, fresh_directory
+
 exe, scene, out = sys.argv[1], sys.argv[2], sys.argv[3]
-shutil.rmtree(out, ignore_errors=True)
-os.makedirs(out)
-failures = 0
-
-
-def check(name, ok, detail=""):
-    global failures
-    failures += not ok
-    print(f"{'ok  ' if ok else 'FAIL'} {name} {detail}")
+fresh_directory(out)
 
 
 native = os.path.join(out, "native")
@@ -198,5 +191,4 @@ for name, kw, words in [("other_E", {"E": 2e9}, "material.E"),
     check(f"{name}: refused, one line, exit 3", p.returncode == 3 and len(lines) == 1
           and "does not belong" in lines[0] and words in lines[0], p.stderr.strip())
     check(f"{name}: no output", not os.path.exists(d))
-print(f"{failures} failed")
-sys.exit(1 if failures else 0)
+finish()

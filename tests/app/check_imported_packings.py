@@ -11,20 +11,13 @@ face, plus one caged rattler), and a LAMMPS dump, both written here by hand.
 - demfem packing --from converts, and a bad line is refused with its line number (exit 3)."""
 import json
 import os
-import shutil
 import subprocess
 import sys
 
+from checks import check, finish, fresh_directory
+
 exe, out = sys.argv[1], sys.argv[2]
-shutil.rmtree(out, ignore_errors=True)
-os.makedirs(out)
-failures = 0
-
-
-def check(name, ok, detail=""):
-    global failures
-    failures += not ok
-    print(f"{'ok  ' if ok else 'FAIL'} {name} {detail}")
+fresh_directory(out)
 
 
 def run(args):
@@ -146,5 +139,4 @@ check("no output for a refused file", not os.path.exists(os.path.join(out, "bad.
 p = run(["run", scene("bad", bad, {}), "--out", os.path.join(out, "bad_run"), "--quiet"])
 check("a scene on a bad file: exit 3, no output",
       p.returncode == 3 and not os.path.exists(os.path.join(out, "bad_run")), p.stderr.strip())
-print(f"{failures} failed")
-sys.exit(1 if failures else 0)
+finish()

@@ -5,20 +5,13 @@ after every output is written; without it the run exits 0. A figure with no valu
 its reason and does not fail; a verdict key out of range is refused (exit 2)."""
 import json
 import os
-import shutil
 import subprocess
 import sys
 
+from checks import check, finish, fresh_directory
+
 exe, out = sys.argv[1], sys.argv[2]
-shutil.rmtree(out, ignore_errors=True)
-os.makedirs(out)
-failures = 0
-
-
-def check(name, ok, detail=""):
-    global failures
-    failures += not ok
-    print(f"{'ok  ' if ok else 'FAIL'} {name} {detail}")
+fresh_directory(out)
 
 
 def scene(name, law, verdict):
@@ -78,5 +71,4 @@ md = open(os.path.join(out, "standard", "report.md")).read() if rep.returncode =
 headings = [l for l in md.splitlines() if l.startswith("#")]
 check("the report opens with the verdict", len(headings) > 1 and headings[1] == "## Verdict: FAIL"
       and "**FAIL**" in md, rep.stderr.strip() + " " + repr(headings[:3]))
-print(f"{failures} failed")
-sys.exit(1 if failures else 0)
+finish()

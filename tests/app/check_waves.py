@@ -5,24 +5,17 @@ are refused with one line naming the key, exit 2, nothing written. With the FEM 
 bar runs beside it and the comparison gives the DEM-FEM station errors."""
 import json
 import os
-import shutil
 import subprocess
 import sys
 
 import h5py
 import numpy as np
 
+from checks import check, finish, fresh_directory
+
 exe, out = sys.argv[1], sys.argv[2]
 BUILT_WITH = set(filter(None, os.environ.get("DEMFEM_BUILT_WITH", "fem,cgal").split(",")))
-shutil.rmtree(out, ignore_errors=True)
-os.makedirs(out)
-failures = 0
-
-
-def check(name, ok, detail=""):
-    global failures
-    failures += not ok
-    print(f"{'ok  ' if ok else 'FAIL'} {name} {detail}")
+fresh_directory(out)
 
 
 def scene(name, law="standard", load=None, fem=None, dem=None):
@@ -31,6 +24,7 @@ def scene(name, law="standard", load=None, fem=None, dem=None):
          "material": {"E": 1e9, "nu": 0.2, "density": 2500},
          "dem": {"law": law, "mass": "representative", **(dem or {})},
          "load": {"kind": "pulse", "length": 0.16, **(load or {})}}
+    s["load"] = {k: v for k, v in s["load"].items() if v is not None}  # None: key left out
     if fem is not None:
         s["fem"] = fem
     path = os.path.join(out, name + ".json")
@@ -102,12 +96,7 @@ if "fem" in BUILT_WITH:
     bad.append(("fem cell size", {}, {"enabled": True, "cell_size": -1}, "fem.cell_size"))
     bad.append(("fem ucs key", {}, {"enabled": True, "octant": True}, "fem.octant"))
 for name, load, fem, key in bad:
-    load = {k: v for k, v in load.items()}
-    path = scene("bad", load={k: v for k, v in load.items() if v is not None}, fem=fem)
-    if "length" in load and load["length"] is None:
-        sc = json.load(open(path))
-        sc["load"].pop("length")
-        json.dump(sc, open(path, "w"))
+    path = scene("bad", load=load, fem=fem)
     target = os.path.join(out, "bad_out")
     p = subprocess.run([exe, "run", path, "--out", target, "--quiet"], capture_output=True,
                        text=True)
@@ -132,5 +121,4 @@ if "fem" in BUILT_WITH:
 else:
     print("skip the FEM bar: this build has no deal.II")
 
-print(f"{failures} failed")
-sys.exit(1 if failures else 0)
+finish()
