@@ -33,6 +33,9 @@
 #include "dem/stability.h"
 #include "dem/static_solver.h"
 #include "dem/ucs_model.h"
+#ifdef DEMFEM_HAVE_DISTRIBUTED_DEM
+#include "dem/distributed_explicit.h"
+#endif
 #ifdef DEMFEM_HAVE_FEM
 #include "fem/ucs_fem.h"
 #endif
@@ -720,6 +723,17 @@ void add_step_spectrum(const RunContext& ctx, const dem::UcsModel& model,
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
+// The ranks the DEM itself runs on: all of them for an explicit UCS run built with the
+// distributed solver, otherwise 1 (each rank runs the DEM whole, rank 0 writes).
+int dem_ranks(const RunContext& ctx) {
+#ifdef DEMFEM_HAVE_DISTRIBUTED_DEM
+  if (ctx.mpi_size > 1 && ctx.scene.dem.solver != "static" && ctx.scene.dem.spectrum == 0)
+    return ctx.mpi_size;
+#endif
+  (void)ctx;
+  return 1;
+}
+
 // Damped explicit dynamics with checkpoints (dem.solver = explicit). Returns why nothing can be
 // measured, or "".
 std::string solve_explicit(const RunContext& ctx, const dem::UcsModel& model, dem::DemState& state,
@@ -743,21 +757,40 @@ std::string solve_explicit(const RunContext& ctx, const dem::UcsModel& model, de
         std::chrono::duration<double>(std::chrono::steady_clock::now() - solve_start).count();
     bar(step, ratio, left, elapsed / double(std::max(1L, step)));
   };
+  // On several ranks the DEM itself is distributed (docs/distributed.md), except for the step
+  // spectrum, which needs the whole model on one rank: then every rank runs it whole.
+  const bool distributed = dem_ranks(ctx) > 1;
   dem::CheckpointHooks hooks;
   dem::DemState resumed;
-  if (ctx.mpi_rank == 0) {
+  if (ctx.mpi_rank == 0 || distributed) {
+    // A distributed run gathers the state on every rank to save it; rank 0 writes it.
     hooks.interval = ctx.checkpoint_every;
     hooks.stop = ctx.stop;
     const std::string model_id = model_hash(ctx, model);
     hooks.save = [&ctx, model_id](const dem::DemState& st, long step) {
-      save_checkpoint(ctx, model_id, st, step);
+      if (ctx.mpi_rank == 0) save_checkpoint(ctx, model_id, st, step);
     };
     if (ctx.resume) {
       resumed = load_checkpoint(ctx, model, hooks.resume_step);
       hooks.resume_state = &resumed;
     }
   }
-  dem::ExplicitResult r = dem::run_ucs_explicit(model, eo, progress, hooks);
+  dem::ExplicitResult r;
+#ifdef DEMFEM_HAVE_DISTRIBUTED_DEM
+  if (distributed) {
+    dem::DistributedStats stats;
+    r = dem::run_ucs_explicit_distributed(model, eo, MPI_COMM_WORLD,
+                                          ctx.mpi_rank == 0 ? progress : dem::ProgressCallback{},
+                                          hooks, &stats);
+    j["ranks_owned_spheres"] = stats.owned_spheres;
+    j["ranks_ghost_spheres"] = stats.ghost_spheres;
+    j["ranks_bonds"] = stats.bonds;
+    j["exchange_seconds"] = stats.exchange_seconds;
+    j["exchange_bytes_per_step"] = stats.bytes_per_step;
+  }
+#endif
+  if (!distributed) r = dem::run_ucs_explicit(model, eo, progress, hooks);
+  j["ranks"] = distributed ? ctx.mpi_size : 1;
   if (r.interrupted)
     throw InterruptedError("interrupted at step " + std::to_string(r.steps) +
                            "; checkpoint written to " + ctx.checkpoint_path +
@@ -844,7 +877,13 @@ void measure_dem(const RunContext& ctx, const dem::UcsModel& model, const dem::D
   j["nu_interior"] = finite_or_null(m.nu_interior);
   j["nu_interior_error"] = finite_or_null(relative_error(m.nu_interior, nu));
   add_measure_rules(model, m, j);
-  if (s.output.fields && ctx.mpi_rank == 0) dem::write_dem_fields(ctx.out_dir, model, state, m);
+  if (s.output.fields && dem_ranks(ctx) > 1) {
+    // Every rank holds the gathered state: each writes its block of dem.h5 through MPI-IO.
+    const h5::Parallel parallel{MPI_COMM_WORLD, ctx.mpi_rank, ctx.mpi_size};
+    dem::write_dem_fields(ctx.out_dir, model, state, m, &parallel);
+  } else if (s.output.fields && ctx.mpi_rank == 0) {
+    dem::write_dem_fields(ctx.out_dir, model, state, m);
+  }
 }
 
 }  // namespace
@@ -857,6 +896,7 @@ json run_dem_stage(const RunContext& ctx, const dem::Packing& packing, dem::Bond
   const std::string not_measured = ctx.scene.dem.solver == "static"
                                        ? solve_static(ctx, model, state, j)
                                        : solve_explicit(ctx, model, state, j);
+  if (!j.contains("ranks")) j["ranks"] = 1;
   if (not_measured.empty()) {
     measure_dem(ctx, model, state, j);
   } else {

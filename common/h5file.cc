@@ -3,6 +3,7 @@
 #include <hdf5.h>
 
 #include <numeric>
+#include <utility>
 
 namespace demfem::h5 {
 namespace {
@@ -32,9 +33,17 @@ hid_t native_type<std::int64_t>() {
   return H5T_NATIVE_INT64;
 }
 
+// The rows [first, first + count) that `rank` of `size` writes of a dataset of `rows` rows.
+std::pair<hsize_t, hsize_t> row_block(hsize_t rows, int rank, int size) {
+  const hsize_t first = rows * hsize_t(rank) / hsize_t(size);
+  const hsize_t end = rows * hsize_t(rank + 1) / hsize_t(size);
+  return {first, end - first};
+}
+
 template <typename T>
 void write_dataset(hid_t file, const std::string& path, const std::string& name,
-                   const std::vector<T>& data, const std::vector<std::uint64_t>& shape) {
+                   const std::vector<T>& data, const std::vector<std::uint64_t>& shape,
+                   const Parallel* parallel) {
   const std::uint64_t count =
       std::accumulate(shape.begin(), shape.end(), std::uint64_t{1}, std::multiplies<>());
   if (count != data.size()) fail(path, name + ": data size does not match its shape");
@@ -47,9 +56,38 @@ void write_dataset(hid_t file, const std::string& path, const std::string& name,
     H5Sclose(space);
     fail(path, "cannot create dataset " + name);
   }
-  herr_t status = data.empty()
-                      ? 0
-                      : H5Dwrite(set, native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data());
+  herr_t status = 0;
+  if (!parallel) {
+    if (!data.empty())
+      status = H5Dwrite(set, native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data());
+  } else {
+    // This rank's block of rows, in one collective write (a rank with no rows still takes part).
+    const hsize_t rows = dims.empty() ? 1 : dims[0];
+    const hsize_t row_size = rows > 0 ? hsize_t(count) / rows : 0;
+    const auto [first, block] = row_block(rows, parallel->rank, parallel->size);
+    std::vector<hsize_t> start(dims.size(), 0), extent = dims;
+    if (!dims.empty()) {
+      start[0] = first;
+      extent[0] = block;
+    }
+    hid_t file_space = H5Dget_space(set);
+    if (!dims.empty())
+      H5Sselect_hyperslab(file_space, H5S_SELECT_SET, start.data(), nullptr, extent.data(),
+                          nullptr);
+    const hsize_t local = block * row_size;
+    hid_t memory_space = H5Screate_simple(1, &local, nullptr);
+    if (local == 0) {
+      H5Sselect_none(file_space);
+      H5Sselect_none(memory_space);
+    }
+    hid_t transfer = H5Pcreate(H5P_DATASET_XFER);
+    H5Pset_dxpl_mpio(transfer, H5FD_MPIO_COLLECTIVE);
+    const T* from = data.empty() ? nullptr : data.data() + first * row_size;
+    status = H5Dwrite(set, native_type<T>(), memory_space, file_space, transfer, from);
+    H5Pclose(transfer);
+    H5Sclose(memory_space);
+    H5Sclose(file_space);
+  }
   H5Dclose(set);
   H5Sclose(space);
   if (status < 0) fail(path, "cannot write dataset " + name);
@@ -93,6 +131,15 @@ File::File(const std::string& path, Mode mode) : path_(path) {
   if (id_ < 0) fail(path, "cannot open HDF5 file");
 }
 
+File::File(const std::string& path, const Parallel& parallel)
+    : path_(path), parallel_(true), comm_(parallel) {
+  hid_t access = H5Pcreate(H5P_FILE_ACCESS);
+  H5Pset_fapl_mpio(access, parallel.comm, MPI_INFO_NULL);
+  id_ = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, access);
+  H5Pclose(access);
+  if (id_ < 0) fail(path, "cannot create HDF5 file through MPI-IO");
+}
+
 File::~File() {
   if (id_ >= 0) H5Fclose(id_);
 }
@@ -111,17 +158,17 @@ void File::ensure_parent_groups(const std::string& name) {
 void File::write(const std::string& name, const std::vector<double>& data,
                  const std::vector<std::uint64_t>& shape) {
   ensure_parent_groups(name);
-  write_dataset(id_, path_, name, data, shape);
+  write_dataset(id_, path_, name, data, shape, parallel_ ? &comm_ : nullptr);
 }
 void File::write(const std::string& name, const std::vector<std::int32_t>& data,
                  const std::vector<std::uint64_t>& shape) {
   ensure_parent_groups(name);
-  write_dataset(id_, path_, name, data, shape);
+  write_dataset(id_, path_, name, data, shape, parallel_ ? &comm_ : nullptr);
 }
 void File::write(const std::string& name, const std::vector<std::int64_t>& data,
                  const std::vector<std::uint64_t>& shape) {
   ensure_parent_groups(name);
-  write_dataset(id_, path_, name, data, shape);
+  write_dataset(id_, path_, name, data, shape, parallel_ ? &comm_ : nullptr);
 }
 
 void File::write_attribute(const std::string& object, const std::string& name,

@@ -1,5 +1,5 @@
 # The DEM library. Must not depend on deal.II or CGAL.
-add_library(demfem_dem STATIC packing.cc bonds.cc random_packing.cc rattlers.cc area_models.cc ucs_model.cc bond_kernel.cc arnoldi.cc explicit_solver.cc stability.cc static_solver.cc multigrid.cc measure.cc wave_solver.cc)
+add_library(demfem_dem STATIC packing.cc bonds.cc random_packing.cc rattlers.cc area_models.cc ucs_model.cc bond_kernel.cc arnoldi.cc explicit_solver.cc stability.cc static_solver.cc multigrid.cc measure.cc wave_solver.cc partition.cc)
 target_include_directories(demfem_dem PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_options(demfem_dem PRIVATE ${DEMFEM_WARNINGS})
 if(OpenMP_CXX_FOUND)
@@ -22,3 +22,19 @@ endif()
 add_library(demfem_dem_io STATIC io.cc packing_import.cc)
 target_link_libraries(demfem_dem_io PUBLIC demfem_dem demfem_h5 demfem_common)
 target_compile_options(demfem_dem_io PRIVATE ${DEMFEM_WARNINGS})
+
+# The distributed explicit solver (docs/distributed.md): ghost exchange through Trilinos Epetra
+# maps and importers over MPI. Optional: without Epetra a run on several ranks runs the DEM whole
+# on every rank, as before.
+find_path(DEMFEM_EPETRA_INCLUDE Epetra_Import.h PATH_SUFFIXES trilinos)
+find_library(DEMFEM_EPETRA_LIB NAMES trilinos_epetra epetra)
+find_package(MPI COMPONENTS CXX)
+if(DEMFEM_EPETRA_INCLUDE AND DEMFEM_EPETRA_LIB AND MPI_CXX_FOUND)
+  add_library(demfem_dem_mpi STATIC distributed_explicit.cc)
+  target_include_directories(demfem_dem_mpi SYSTEM PUBLIC ${DEMFEM_EPETRA_INCLUDE})
+  target_link_libraries(demfem_dem_mpi PUBLIC demfem_dem ${DEMFEM_EPETRA_LIB} MPI::MPI_CXX)
+  target_compile_options(demfem_dem_mpi PRIVATE ${DEMFEM_WARNINGS})
+  target_compile_definitions(demfem_dem_mpi PUBLIC DEMFEM_HAVE_DISTRIBUTED_DEM)
+else()
+  message(STATUS "Trilinos Epetra not found: the DEM runs whole on every MPI rank")
+endif()

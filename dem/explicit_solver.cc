@@ -41,9 +41,15 @@ void evaluate_bond_forces(const UcsModel& model, DemState& state, double dt,
 }
 
 double unbalanced_force_ratio(const UcsModel& model, const DemState& s) {
+  return unbalanced_force_ratio(model, s, nullptr);
+}
+
+double unbalanced_force_ratio(const UcsModel& model, const DemState& s,
+                              const RunExchange* exchange) {
   const bool bonded = model.options.platens == Platens::bonded;
+  const std::size_t ns = exchange ? exchange->owned_spheres : model.spheres();
   double unbalanced = 0, bond_force = 0;
-  for (std::size_t i = 0; i < model.spheres(); ++i) {
+  for (std::size_t i = 0; i < ns; ++i) {
     Vec3 f = s.force[i];
     if (model.platen[i] != 0) {  // the platens' prescribed directions carry reactions
       f.z = 0;
@@ -52,11 +58,21 @@ double unbalanced_force_ratio(const UcsModel& model, const DemState& s) {
     unbalanced += norm(f);
   }
   for (std::size_t b = 0; b < model.bonds.size(); ++b)
-    bond_force += std::sqrt(s.normal_force[b] * s.normal_force[b] +
-                            dot(s.tangential_force[b], s.tangential_force[b]));
+    if (!exchange || (*exchange->owned_bond)[b])
+      bond_force += std::sqrt(s.normal_force[b] * s.normal_force[b] +
+                              dot(s.tangential_force[b], s.tangential_force[b]));
+  std::size_t spheres = model.spheres(), bonds = model.bonds.size();
+  if (exchange) {
+    std::vector<double> sums{unbalanced, bond_force};
+    exchange->sum(sums);
+    unbalanced = sums[0];
+    bond_force = sums[1];
+    spheres = exchange->whole->spheres();
+    bonds = exchange->whole->bonds.size();
+  }
   if (!(bond_force > 0)) return 1.0;
-  return (unbalanced / double(std::max<std::size_t>(1, model.spheres()))) /
-         (bond_force / double(std::max<std::size_t>(1, model.bonds.size())));
+  return (unbalanced / double(std::max<std::size_t>(1, spheres))) /
+         (bond_force / double(std::max<std::size_t>(1, bonds)));
 }
 
 double critical_time_step(const UcsModel& model) {
@@ -131,14 +147,16 @@ double ramp(double t, double duration) {
 
 }  // namespace
 
-ExplicitStepper::ExplicitStepper(const UcsModel& model, const ExplicitOptions& options)
+ExplicitStepper::ExplicitStepper(const UcsModel& model, const ExplicitOptions& options,
+                                 const UcsModel* whole)
     : model_(model), options_(options) {
   constexpr double pi = 3.14159265358979323846;
-  critical_time_step_ = dem::critical_time_step(model);
+  const UcsModel& specimen = whole ? *whole : model;
+  critical_time_step_ = dem::critical_time_step(specimen);
   time_step_ = options.time_step_factor * (options.time_step_rule == TimeStepRule::kratos
-                                               ? kratos_time_step(model)
+                                               ? kratos_time_step(specimen)
                                                : critical_time_step_);
-  fundamental_omega_ = dem::fundamental_omega(model);
+  fundamental_omega_ = dem::fundamental_omega(specimen);
   damping_ = 2.0 * options.damping_ratio * fundamental_omega_;
   ramp_time_ = options.ramp_periods * 2.0 * pi / fundamental_omega_;
   const double dt = time_step_, c = damping_;
@@ -186,20 +204,20 @@ void ExplicitStepper::step(DemState& s, double platen_velocity, bool store_bond_
 
 ExplicitResult run_ucs_explicit(const UcsModel& model, const ExplicitOptions& options,
                                 const ProgressCallback& progress,
-                                const CheckpointHooks& checkpoints) {
+                                const CheckpointHooks& checkpoints, const RunExchange* exchange) {
   const auto start = std::chrono::steady_clock::now();
   ExplicitResult r;
   r.state = checkpoints.resume_state ? *checkpoints.resume_state : initial_state(model);
   DemState& s = r.state;
-  const std::size_t ns = model.spheres();
-  const ExplicitStepper stepper(model, options);
+  const std::size_t ns = exchange ? exchange->owned_spheres : model.spheres();
+  const ExplicitStepper stepper(model, options, exchange ? exchange->whole : nullptr);
   r.critical_time_step = stepper.critical_time_step();
   r.time_step = stepper.time_step();
   r.fundamental_omega = stepper.fundamental_omega();
   r.damping = stepper.damping();
   r.ramp_time = stepper.ramp_time();
   const double dt = r.time_step;
-  const Vec3 L = model.packing.box.size;
+  const Vec3 L = model.packing.box.size;  // a part keeps the whole specimen's box
   const double blowup_limit =
       options.blowup_factor * std::max(options.strain, 1e-12) * std::max({L.x, L.y, L.z});
 
@@ -209,7 +227,9 @@ ExplicitResult run_ucs_explicit(const UcsModel& model, const ExplicitOptions& op
   const long first_step = step;
   for (; step < options.max_steps; ++step) {
     if (checkpoints.save) {
-      if (checkpoints.stop && *checkpoints.stop) {
+      bool stop = checkpoints.stop && *checkpoints.stop;
+      if (exchange) stop = exchange->max(stop ? 1.0 : 0.0) > 0;  // every rank stops at one step
+      if (stop) {
         sync_previous_spring(model, s);
         checkpoints.save(s, step);
         r.interrupted = true;
@@ -222,6 +242,7 @@ ExplicitResult run_ucs_explicit(const UcsModel& model, const ExplicitOptions& op
     }
     // The per-bond forces are only read by the convergence check: stored on its steps.
     stepper.step(s, stepper.platen_velocity(step), (step + 1) % options.check_interval == 0);
+    if (exchange) exchange->ghosts(s);
 
     if ((step + 1) % options.check_interval != 0) continue;
     // Blow-up: non-finite values or displacements far beyond anything the load can cause.
@@ -231,6 +252,10 @@ ExplicitResult run_ucs_explicit(const UcsModel& model, const ExplicitOptions& op
       const double a = std::abs(s.u[i].x) + std::abs(s.u[i].y) + std::abs(s.u[i].z);
       if (!std::isfinite(a)) finite = false;
       umax = std::max(umax, a);
+    }
+    if (exchange) {
+      finite = exchange->max(finite ? 0.0 : 1.0) == 0;
+      umax = exchange->max(umax);
     }
     r.history.push_back({step + 1, umax, 0.0});
     if (!finite || umax > blowup_limit) {
@@ -246,7 +271,7 @@ ExplicitResult run_ucs_explicit(const UcsModel& model, const ExplicitOptions& op
       r.reference_state = s;
       r.reference_step = step + 1;
     }
-    r.unbalanced_ratio = unbalanced_force_ratio(model, s);
+    r.unbalanced_ratio = unbalanced_force_ratio(model, s, exchange);
     r.history.back().unbalanced_ratio = r.unbalanced_ratio;
     const bool ramp_done = double(step + 1) * dt >= r.ramp_time;
     long steps_left = -1;
@@ -272,9 +297,9 @@ ExplicitResult run_ucs_explicit(const UcsModel& model, const ExplicitOptions& op
   if (r.stable && !r.interrupted) evaluate_bond_forces(model, s, 0.0);
   sync_previous_spring(model, s);
   r.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  r.bond_steps_per_second = r.wall_seconds > 0 ? double(r.steps - first_step) *
-                                                     double(model.bonds.size()) / r.wall_seconds
-                                               : 0;
+  const double bonds = double(exchange ? exchange->whole->bonds.size() : model.bonds.size());
+  r.bond_steps_per_second =
+      r.wall_seconds > 0 ? double(r.steps - first_step) * bonds / r.wall_seconds : 0;
   return r;
 }
 

@@ -97,7 +97,10 @@ struct ExplicitResult {
 // (dem/stability.h) step through the same object.
 class ExplicitStepper {
  public:
-  ExplicitStepper(const UcsModel& model, const ExplicitOptions& options);
+  // `whole`: the specimen the time step, the fundamental mode and the ramp are taken from, when
+  // `model` is one rank's part of it (dem/partition.h); null: `model` itself.
+  ExplicitStepper(const UcsModel& model, const ExplicitOptions& options,
+                  const UcsModel* whole = nullptr);
   // Forces at the state, then v and u (and ω) one step on, the platens at `platen_velocity`.
   void step(DemState& state, double platen_velocity, bool store_bond_forces) const;
   // The platens' velocity during step `step` (the quintic ramp, then 0).
@@ -152,8 +155,25 @@ double kratos_time_step(const UcsModel& model);
 // π √(E / ρ_eff) / L_max: the lowest axial / breathing mode of the specimen.
 double fundamental_omega(const UcsModel& model);
 
+// What a distributed run (dem/distributed_explicit.h) adds to the loop when `model` is one rank's
+// part: the ghosts' state from their owners after every step, and the checks over all ranks.
+struct RunExchange {
+  const UcsModel* whole = nullptr;  // the time step, the fundamental mode, the blow-up scale
+  std::size_t owned_spheres = 0;    // local spheres [0, owned_spheres) are this rank's
+  const std::vector<char>* owned_bond = nullptr;  // per local bond: counted by this rank
+  std::function<void(DemState&)> ghosts;  // u, v, ω and σ of the ghosts, from their owners
+  std::function<void(std::vector<double>&)> sum;  // element by element over the ranks, in place
+  std::function<double(double)> max;              // over the ranks
+};
+
+// Mean net force over the owned free DOFs / mean owned bond force, summed over the ranks (the
+// stopping criterion of a distributed run; the serial function is this with no exchange).
+double unbalanced_force_ratio(const UcsModel& model, const DemState& state,
+                              const RunExchange* exchange);
+
 ExplicitResult run_ucs_explicit(const UcsModel& model, const ExplicitOptions& options,
                                 const ProgressCallback& progress = {},
-                                const CheckpointHooks& checkpoints = {});
+                                const CheckpointHooks& checkpoints = {},
+                                const RunExchange* exchange = nullptr);
 
 }  // namespace demfem::dem

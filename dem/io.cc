@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <memory>
 #include <numeric>
 #include <sstream>
 
@@ -131,14 +132,35 @@ Packing read_packing(const std::string& path) {
   return p;
 }
 
+namespace {
+
+// Rank 0's string on every rank of `comm`.
+std::string broadcast(const std::string& text, const h5::Parallel& p) {
+  long size = long(text.size());
+  MPI_Bcast(&size, 1, MPI_LONG, 0, p.comm);
+  std::string out = text;
+  out.resize(std::size_t(size));
+  MPI_Bcast(out.data(), int(size), MPI_CHAR, 0, p.comm);
+  return out;
+}
+
+}  // namespace
+
 void write_dem_fields(const std::string& directory, const UcsModel& model, const DemState& state,
-                      const UcsMeasurements& measurements) {
+                      const UcsMeasurements& measurements, const h5::Parallel* parallel) {
   const std::size_t ns = model.spheres(), nb = model.bonds.size();
   const std::string h5_name = "dem.h5";
+  const bool writes_alone = !parallel || parallel->rank == 0;
   {
-    AtomicPath target(directory + "/" + h5_name);
+    // Rank 0 names the temporary file and renames it into place once every rank has closed it.
+    std::unique_ptr<AtomicPath> target;
+    if (writes_alone) target = std::make_unique<AtomicPath>(directory + "/" + h5_name);
+    const std::string temporary =
+        parallel ? broadcast(target ? target->temporary() : std::string(), *parallel)
+                 : target->temporary();
     {
-      h5::File f(target.temporary(), h5::File::Mode::create_truncate);
+      h5::File f = parallel ? h5::File(temporary, *parallel)
+                            : h5::File(temporary, h5::File::Mode::create_truncate);
       f.write("/spheres/position", flatten(model.packing.position), {u64(ns), 3});
       f.write("/spheres/radius", model.packing.radius, {u64(ns)});
       f.write("/spheres/displacement", flatten(state.u), {u64(ns), 3});
@@ -186,8 +208,10 @@ void write_dem_fields(const std::string& directory, const UcsModel& model, const
                         std::vector<double>{model.packing.box.size.x, model.packing.box.size.y,
                                             model.packing.box.size.z});
     }
-    target.commit();
+    if (parallel) MPI_Barrier(parallel->comm);
+    if (target) target->commit();
   }
+  if (!writes_alone) return;  // the XDMF files are rank 0's
   // XDMF: spheres as a Polyvertex grid, bonds as a Polyline grid over the same points.
   auto item = [&](const std::string& dataset, std::size_t rows, int cols) {
     std::ostringstream s;
