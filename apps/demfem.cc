@@ -638,6 +638,15 @@ int convert_packing(const std::string& from, const std::vector<double>& size,
 
 }  // namespace
 
+// A failure on several ranks may be one rank's alone (a file it could not read) while the others
+// wait for it in a collective step: the whole job ends with the failure's exit status instead of
+// hanging. Bad input and interrupts reach every rank alike and end normally.
+int end_every_rank(const MpiSession& mpi, int status) {
+  std::fflush(stderr);
+  if (mpi.size() > 1) mpi.abort(status);
+  return status;
+}
+
 int main(int argc, char** argv) {
   MpiSession mpi(argc, argv);
   install_stop_handlers();  // after MPI_Init, so that no MPI layer replaces the handlers
@@ -815,19 +824,19 @@ int main(int argc, char** argv) {
     return exit_bad_input;
   } catch (const FileError& e) {
     std::fprintf(stderr, "demfem: error: %s\n", e.what());
-    return exit_bad_file;
+    return end_every_rank(mpi, exit_bad_file);
   } catch (const h5::Error& e) {
     std::fprintf(stderr, "demfem: error: %s\n", e.what());
-    return exit_bad_file;
+    return end_every_rank(mpi, exit_bad_file);
   } catch (const InterruptedError& e) {
     std::fprintf(stderr, "demfem: %s\n", e.what());
     return exit_interrupted;
   } catch (const SolverError& e) {
     std::fprintf(stderr, "demfem: error: %s\n", e.what());
-    return exit_solver_failure;
+    return end_every_rank(mpi, exit_solver_failure);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "demfem: internal error: %s\n", e.what());
-    return exit_internal_error;
+    return end_every_rank(mpi, exit_internal_error);
   }
   return exit_ok;
 }

@@ -4,6 +4,8 @@
 #define OMPI_SKIP_MPICXX 1
 #include <mpi.h>
 
+#include <cstdlib>
+
 #ifdef DEMFEM_HAVE_FEM
 #include <deal.II/base/mpi.h>
 #endif
@@ -34,6 +36,15 @@ MpiSession::~MpiSession() = default;
 long MpiSession::broadcast(long value) const {
   MPI_Bcast(&value, 1, MPI_LONG, 0, MPI_COMM_WORLD);
   return value;
+}
+
+void MpiSession::abort(int status) const {
+  MPI_Abort(MPI_COMM_WORLD, status);
+  std::_Exit(status);
+}
+
+void MpiSession::barrier() const {
+  MPI_Barrier(MPI_COMM_WORLD);
 }
 
 }  // namespace demfem

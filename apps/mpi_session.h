@@ -14,6 +14,9 @@ class MpiSession {
   int size() const { return size_; }
   // Rank 0's value on every rank.
   long broadcast(long value) const;
+  // Ends every rank of the job with `status` (MPI_Abort).
+  [[noreturn]] void abort(int status) const;
+  void barrier() const;
 
  private:
   struct Impl;

@@ -1,6 +1,7 @@
 #include "apps/pipeline.h"
 #include "apps/wave_stage.h"
 
+#include <mpi.h>
 #include <unistd.h>
 #ifdef _OPENMP
 #include <omp.h>
@@ -344,6 +345,8 @@ json run_areas_stage(const RunContext& ctx, const dem::Packing& packing) {
       compare::compute_power_diagram(centres_of(packing), packing.radius,
                                      {packing.box.size.x, packing.box.size.y, packing.box.size.z});
   if (ctx.mpi_rank == 0) compare::write_power_diagram(ctx.out_dir + "/areas.h5", d);
+  // Every rank reads areas.h5 next (the DEM stage): not before rank 0 has written it.
+  if (ctx.mpi_size > 1) MPI_Barrier(MPI_COMM_WORLD);
   json j;
   j["faces"] = d.faces.size();
   j["hidden"] = d.hidden_count;

@@ -62,6 +62,15 @@ if(DEMFEM_MPIRUN)
   set_tests_properties(app.sweep_ranks PROPERTIES TIMEOUT 180 PROCESSORS 2 LABELS mpi
                        ENVIRONMENT "DEMFEM_BUILT_WITH=${DEMFEM_BUILT_WITH}")
 endif()
+# The explicit DEM distributed over 2 and 3 ranks: the serial figures and the serial dem.h5, bit
+# for bit (docs/distributed.md).
+if(DEMFEM_MPIRUN AND TARGET demfem_dem_mpi)
+  add_test(NAME app.distributed_dem
+           COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_distributed.py ${DEMFEM_EXE}
+                   ${CMAKE_CURRENT_BINARY_DIR}/distributed ${DEMFEM_MPIRUN})
+  set_tests_properties(app.distributed_dem PROPERTIES TIMEOUT 300 PROCESSORS 2 LABELS mpi
+                       ENVIRONMENT "DEMFEM_BUILT_WITH=${DEMFEM_BUILT_WITH}")
+endif()
 add_test(NAME app.help COMMAND ${DEMFEM_EXE} --help)
 set_tests_properties(app.unstable_is_reported app.help PROPERTIES TIMEOUT 120)
 if(TARGET demfem_power)
