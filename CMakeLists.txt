@@ -24,6 +24,8 @@ if(DEMFEM_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+# MPI through its C API only: nothing here uses (or links) the OpenMPI C++ bindings.
+add_compile_definitions(OMPI_SKIP_MPICXX=1 MPICH_SKIP_MPICXX=1)
 find_package(OpenMP)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)

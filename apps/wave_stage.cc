@@ -248,6 +248,7 @@ json run_wave_dem_stage(const RunContext& ctx, const dem::Packing& packing, dem:
   const WaveSetup w = wave_setup(s);
   json j;
   const dem::UcsModel model = dem_model(ctx, packing, std::move(bonds), j);
+  j["ranks"] = 1;  // the struck bar runs whole on every rank (docs/distributed.md)
   dem::WaveOptions o;
   o.direction = w.direction;
   o.constraint = w.constraint;

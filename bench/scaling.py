@@ -139,8 +139,15 @@ def main():
               f"{bytes_per_bond * bonds_per_sphere:.0f} per sphere with {bonds_per_sphere:.1f} "
               "bonds per sphere (slope of the peak RSS between the two largest runs; model, "
               "state, scratch and the bond search's temporaries)", ""]
+    # The distributed section belongs to bench/distributed_scaling.py: kept as it is.
+    kept = ""
+    if os.path.exists(args.out + ".md"):
+        old = open(args.out + ".md").read()
+        begin = "<!-- distributed: written by bench/distributed_scaling.py -->"
+        if begin in old:
+            kept = "\n" + old[old.index(begin):]
     with open(args.out + ".md", "w") as f:
-        f.write("\n".join(lines) + "\n")
+        f.write("\n".join(lines) + "\n" + kept)
     print(f"wrote {args.out}.md and {args.out}.csv", file=sys.stderr)
 
 

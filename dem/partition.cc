@@ -76,6 +76,35 @@ std::vector<int> partition_spheres(const UcsModel& model, int parts) {
   return owner;
 }
 
+PartitionCost partition_cost(const UcsModel& model, const std::vector<int>& owner, int parts) {
+  PartitionCost c;
+  c.owned.assign(std::size_t(parts), 0);
+  c.ghosts.assign(std::size_t(parts), 0);
+  c.neighbours.assign(std::size_t(parts), 0);
+  for (const int o : owner) ++c.owned[std::size_t(o)];
+  // (part, foreign sphere) for every bond across parts, both ways; then each pair once.
+  std::vector<std::uint64_t> ghost;
+  for (std::size_t b = 0; b < model.bonds.size(); ++b) {
+    const std::uint64_t i = std::uint64_t(model.bonds.i[b]), j = std::uint64_t(model.bonds.j[b]);
+    const std::uint64_t oi = std::uint64_t(owner[i]), oj = std::uint64_t(owner[j]);
+    if (oi == oj) continue;
+    ghost.push_back(oi << 32 | j);
+    ghost.push_back(oj << 32 | i);
+  }
+  std::sort(ghost.begin(), ghost.end());
+  ghost.erase(std::unique(ghost.begin(), ghost.end()), ghost.end());
+  std::vector<std::uint64_t> pairs;  // (part, the part that owns one of its ghosts)
+  for (const std::uint64_t g : ghost) {
+    const std::uint64_t part = g >> 32, sphere = g & 0xffffffffULL;
+    ++c.ghosts[part];
+    pairs.push_back(part << 32 | std::uint64_t(owner[sphere]));
+  }
+  std::sort(pairs.begin(), pairs.end());
+  pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
+  for (const std::uint64_t p : pairs) ++c.neighbours[p >> 32];
+  return c;
+}
+
 ModelPart model_part(const UcsModel& whole, const std::vector<int>& owner, int rank) {
   const std::size_t ns = whole.spheres(), nb = whole.bonds.size();
   if (owner.size() != ns) throw std::invalid_argument("the partition does not match the model");

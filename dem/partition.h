@@ -18,6 +18,14 @@ std::vector<std::uint64_t> morton_keys(const Packing& packing);
 // runs of equal bond-end count (each sphere weighs 1 + its coordination, the work it brings).
 std::vector<int> partition_spheres(const UcsModel& model, int parts);
 
+// What a partition costs in communication, per part: the ghost spheres it imports each step (the
+// first bond layer: the paper's law; the strain source and donor stresses add a second for some
+// spheres) and the other parts it imports them from. Without building the parts.
+struct PartitionCost {
+  std::vector<long> owned, ghosts, neighbours;
+};
+PartitionCost partition_cost(const UcsModel& model, const std::vector<int>& owner, int parts);
+
 // A part as a model. Local spheres: the owned ones first (ascending global index), then the
 // ghosts (ascending). Local bonds: every bond with an end in the complete set, in global order,
 // so that an owned sphere gathers the same bonds in the same order as in the whole model and

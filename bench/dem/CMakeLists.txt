@@ -3,3 +3,8 @@ if(benchmark_FOUND)
   target_link_libraries(bench_dem PRIVATE demfem_dem benchmark::benchmark)
   target_compile_options(bench_dem PRIVATE ${DEMFEM_WARNINGS})
 endif()
+
+# Ghosts and neighbour parts of the Morton partition, for the scaling model (no MPI needed).
+add_executable(partition_stats partition_stats.cc)
+target_link_libraries(partition_stats PRIVATE demfem_dem)
+target_compile_options(partition_stats PRIVATE ${DEMFEM_WARNINGS})

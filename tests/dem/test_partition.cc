@@ -79,8 +79,14 @@ TEST(Partition, EverySphereOwnedOnceInBalancedParts) {
     for (double w : weight)  // within one sphere's weight (at most 1 + 14) of an equal share
       EXPECT_NEAR(w, total / parts, 15.0) << parts << " parts";
     std::size_t owned = 0, bonds = 0;
+    const PartitionCost cost = partition_cost(m, owner, parts);
     for (int r = 0; r < parts; ++r) {
       const ModelPart part = model_part(m, owner, r);
+      // The paper's law: the ghosts are the first bond layer, as the cost counts them.
+      EXPECT_EQ(cost.ghosts[std::size_t(r)], long(part.global_sphere.size() - part.owned));
+      EXPECT_EQ(cost.owned[std::size_t(r)], long(part.owned));
+      EXPECT_LE(cost.neighbours[std::size_t(r)], parts - 1);
+      if (parts > 1) EXPECT_GE(cost.neighbours[std::size_t(r)], 1);
       owned += part.owned;
       for (char o : part.owned_bond) bonds += o != 0;
       for (std::size_t k = 0; k < part.owned; ++k)
