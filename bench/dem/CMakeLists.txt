@@ -1,5 +1,5 @@
 if(benchmark_FOUND)
-  add_executable(bench_dem bench_dem.cc legacy_kernel.cc)
+  add_executable(bench_dem bench_dem.cc baseline_kernel.cc)
   target_link_libraries(bench_dem PRIVATE demfem_dem benchmark::benchmark)
   target_compile_options(bench_dem PRIVATE ${DEMFEM_WARNINGS})
 endif()

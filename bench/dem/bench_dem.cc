@@ -5,7 +5,7 @@
 
 #include <vector>
 
-#include "bench/dem/legacy_kernel.h"
+#include "bench/dem/baseline_kernel.h"
 #include "dem/area_models.h"
 #include "dem/explicit_solver.h"
 
@@ -46,23 +46,24 @@ void BM_BondKernel(benchmark::State& state) {
 }
 BENCHMARK(BM_BondKernel)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
-// The same evaluation by the kernel before the law's parts became components (commit 82a0bad):
+// The same evaluation by the kernel as it was before issue 19 (bench/dem/baseline_kernel.cc):
 // bench/kernel_compare.py times both in alternating rounds.
-void BM_BondKernelLegacy(benchmark::State& state) {
+void BM_BondKernelBaseline(benchmark::State& state) {
   const UcsModel& m = staggered_model(state.range(0) == 1);
   DemState s = initial_state(m);
+  BaselineScratch scratch;
   for (std::size_t i = 0; i < m.spheres(); ++i)
     s.u[i] = s.v[i] = {0, 0, -1e-4 * m.packing.position[i].z};
   const double dt = 1e-6;
   for (auto _ : state) {
-    legacy_evaluate_bond_forces(m, s, dt, false);
+    baseline_evaluate_bond_forces(m, s, scratch, dt, false);
     benchmark::DoNotOptimize(s.force.data());
   }
   state.counters["bond_steps_per_s"] =
       benchmark::Counter(double(m.bonds.size()), benchmark::Counter::kIsIterationInvariantRate);
   state.SetLabel(state.range(0) ? "improved" : "standard");
 }
-BENCHMARK(BM_BondKernelLegacy)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_BondKernelBaseline)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 void BM_ExplicitSteps(benchmark::State& state) {
   const UcsModel& m = staggered_model(state.range(0) == 1);
