@@ -1,5 +1,10 @@
 #include "dem/bond_kernel.h"
 
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+#include <algorithm>
 #include <stdexcept>
 #include <tuple>
 #include <type_traits>
@@ -51,104 +56,130 @@ struct BondDashpot {
 
 // ---- The two passes ----------------------------------------------------------------------------
 
-template <class Normal, class Tangential, class Extra, class Rotation, class Dashpot>
-void bond_pass(const UcsModel& model, DemState& state, double dt, bool store_bond_forces) {
-  const long nb = long(model.bonds.size());
+// Bonds are taken in blocks of this many: first the block's normals, then its forces.
+constexpr long bond_block = 16;
+// Spheres are finished in chunks of this many, each right after the bonds it owns.
+constexpr long sphere_chunk = 1024;
+
+// The bond's current unit normal n = d / |d|, d = X_j − X_i, from i to j, and its length |d|.
+struct BondAxis {
+  Vec3 n;
+  double length;
+};
+
+inline BondAxis bond_axis(const BondRecord& r, const std::vector<Vec3>& u) {
+  const Vec3 d = r.offset0 + u[std::size_t(r.j)] - u[std::size_t(r.i)];
+  const double length = norm(d);
+  return {(1.0 / length) * d, length};
+}
+
+// Scratch sized for the evaluation (it keeps its storage: no allocation per step) and, for the
+// strain source, the displacement gradients.
+template <class Tangential, class Rotation, class Dashpot>
+void prepare(const UcsModel& model, DemState& state) {
+  const std::size_t nb = model.bonds.size();
   if constexpr (Tangential::needs_gradients) displacement_gradients(model, state.u, state.gradient);
+  state.bond_result.resize(nb);
+  if constexpr (Dashpot::on) state.damping_force.resize(nb);
+  if constexpr (Rotation::springs) state.bond_moment.resize(nb);
+}
+
+// The bonds b in [first, last) whose end j lies in [j_begin, j_end): each bond's force from its
+// two spheres' state; every write is the bond's own. A block's square roots and divisions (its
+// normals) come first: they do not depend on one another, so they overlap instead of each
+// bond's force waiting on its own.
+template <class Normal, class Tangential, class Extra, class Rotation, class Dashpot>
+void bond_range(const UcsModel& model, DemState& state, double dt, bool store_bond_forces,
+                long first_bond, long last_bond, int j_begin, int j_end) {
   const double nu = model.material.nu;
   const double G = shear_modulus(model.material.E, nu);
-  const auto* bi = model.bonds.i.data();
-  const auto* bj = model.bonds.j.data();
-  state.bond_result.resize(std::size_t(nb));  // keeps its storage: no allocation per step
-  if constexpr (Dashpot::on) state.damping_force.resize(std::size_t(nb));
-  if constexpr (Rotation::springs) state.bond_moment.resize(std::size_t(nb));
+  const BondRecord* records = model.bond_records.data();
   const bool store = store_bond_forces || Rotation::on;  // the moments need the tangential forces
+  for (long first = first_bond; first < last_bond; first += bond_block) {
+    const long last = std::min(last_bond, first + bond_block);
+    BondAxis axis[bond_block];
+    for (long b = first; b < last; ++b) axis[b - first] = bond_axis(records[b], state.u);
+    for (long b = first; b < last; ++b) {
+      const BondRecord& r = records[b];
+      const int i = r.i, j = r.j;
+      if (j < j_begin || j >= j_end) continue;
+      BondState s;
+      s.n = axis[b - first].n;
+      s.indentation = r.initial_length - axis[b - first].length;
+      s.area = r.area;
+      s.kn = r.kn;
+      s.kt = r.kt;
+      s.nu = nu;
+      s.G = G;
+      s.stress = 0.5 * (state.stress[i] + state.stress[j]);
+      const bool extra = Extra::applies(model.skin[i], model.skin[j]);
 
-  // Each bond's force from its two spheres' state; every write is the bond's own, so the pass
-  // runs in parallel without races.
-#pragma omp parallel for schedule(static)
-  for (long b = 0; b < nb; ++b) {
-    const int i = bi[b], j = bj[b];
-    const Vec3 d = model.offset0[b] + state.u[j] - state.u[i];
-    const double length = norm(d);
-    BondState s;
-    s.n = (1.0 / length) * d;
-    s.indentation = model.bonds.initial_length[b] - length;
-    s.area = model.area[b];
-    s.kn = model.kn[b];
-    s.kt = model.kt[b];
-    s.nu = nu;
-    s.G = G;
-    s.stress = 0.5 * (state.stress[i] + state.stress[j]);
-    const bool extra = Extra::applies(model.skin[i], model.skin[j]);
+      const double fn = extra ? Normal::force(s) : SpringNormal::force(s);
 
-    const double fn = extra ? Normal::force(s) : SpringNormal::force(s);
+      // Relative velocity of the contact point (j relative to i).
+      Vec3 dv = state.v[j] - state.v[i];
+      if constexpr (Rotation::on) {
+        const double li = model.branch_i[b], lj = model.branch_j[b];
+        dv += cross(state.omega[j], -lj * s.n) - cross(state.omega[i], li * s.n);
+      }
+      s.previous_shear = state.shear_displacement[b];
+      Vec3 shear = s.previous_shear;
+      shear -= dot(shear, s.n) * s.n;  // keep δ_t in the rotating tangent plane
+      shear += dt * (dv - dot(dv, s.n) * s.n);
+      state.shear_displacement[b] = shear;
+      s.shear = shear;
+      if constexpr (Tangential::needs_gradients) {
+        s.gradient_i = &state.gradient[std::size_t(i)];
+        s.gradient_j = &state.gradient[std::size_t(j)];
+      }
+      const Vec3 ft = extra ? Tangential::force(s) : SpringTangential::force(s);
 
-    // Relative velocity of the contact point (j relative to i).
-    Vec3 dv = state.v[j] - state.v[i];
-    if constexpr (Rotation::on) {
-      const double li = model.branch_i[b], lj = model.branch_j[b];
-      dv += cross(state.omega[j], -lj * s.n) - cross(state.omega[i], li * s.n);
-    }
-    s.previous_shear = state.shear_displacement[b];
-    Vec3 shear = s.previous_shear;
-    shear -= dot(shear, s.n) * s.n;  // keep δ_t in the rotating tangent plane
-    shear += dt * (dv - dot(dv, s.n) * s.n);
-    state.shear_displacement[b] = shear;
-    s.shear = shear;
-    if constexpr (Tangential::needs_gradients) {
-      s.gradient_i = &state.gradient[std::size_t(i)];
-      s.gradient_j = &state.gradient[std::size_t(j)];
-    }
-    const Vec3 ft = extra ? Tangential::force(s) : SpringTangential::force(s);
-
-    if (store) {
-      state.normal_force[b] = fn;
-      state.tangential_force[b] = ft;
-    }
-    state.bond_result[b] = {ft - fn * s.n, s.n};  // force on i (−this on j), current normal
-    if constexpr (Dashpot::on) {
-      // On i, against the relative velocity of i with respect to j.
-      const double dvn = dot(dv, s.n);
-      state.damping_force[b] =
-          model.dashpot_normal[b] * dvn * s.n + model.dashpot_tangential[b] * (dv - dvn * s.n);
-    }
-    if constexpr (Rotation::springs) {
-      // Relative rotation of j with respect to i, accumulated; split into torsion (along n)
-      // and bending (across n), each resisted by its spring. The moment on i (−this on j).
-      const Vec3 spin = state.omega[j] - state.omega[i];
-      Vec3& theta = state.bond_rotation[b];
-      theta += dt * spin;
-      const Vec3 torsion = dot(theta, s.n) * s.n;
-      state.bond_moment[b] =
-          model.bending_stiffness[b] * (theta - torsion) + model.torsion_stiffness[b] * torsion;
+      if (store) {
+        state.normal_force[b] = fn;
+        state.tangential_force[b] = ft;
+      }
+      state.bond_result[b] = {ft - fn * s.n, s.n};  // force on i (−this on j), current normal
       if constexpr (Dashpot::on) {
-        const Vec3 twist = dot(spin, s.n) * s.n;
-        state.bond_moment[b] +=
-            model.dashpot_bending[b] * (spin - twist) + model.dashpot_torsion[b] * twist;
+        // On i, against the relative velocity of i with respect to j.
+        const double dvn = dot(dv, s.n);
+        state.damping_force[b] =
+            model.dashpot_normal[b] * dvn * s.n + model.dashpot_tangential[b] * (dv - dvn * s.n);
+      }
+      if constexpr (Rotation::springs) {
+        // Relative rotation of j with respect to i, accumulated; split into torsion (along n)
+        // and bending (across n), each resisted by its spring. The moment on i (−this on j).
+        const Vec3 spin = state.omega[j] - state.omega[i];
+        Vec3& theta = state.bond_rotation[b];
+        theta += dt * spin;
+        const Vec3 torsion = dot(theta, s.n) * s.n;
+        state.bond_moment[b] =
+            model.bending_stiffness[b] * (theta - torsion) + model.torsion_stiffness[b] * torsion;
+        if constexpr (Dashpot::on) {
+          const Vec3 twist = dot(spin, s.n) * s.n;
+          state.bond_moment[b] +=
+              model.dashpot_bending[b] * (spin - twist) + model.dashpot_torsion[b] * twist;
+        }
       }
     }
   }
 }
 
+// Spheres [first, last): each gathers its bonds in the fixed order of its bond list. Nothing is
+// scattered, so the sums are the same, bit for bit, for any number of threads. l_i = li n,
+// l_j = −lj n and F_j = −F_i: both ends add n ⊗ F_i scaled (Eq. 10), and both ends get the
+// moment l n × F_t with their own l.
 template <class Symmetrisation, class Rotation, class Dashpot>
-void sphere_pass(const UcsModel& model, DemState& state) {
-  const long ns = long(model.spheres());
-  // Each sphere gathers its bonds in the fixed order of its bond list. Nothing is scattered, so
-  // the sums are the same, bit for bit, for any number of threads. l_i = li n, l_j = −lj n and
-  // F_j = −F_i: both ends add n ⊗ F_i scaled (Eq. 10), and both ends get the moment l n × F_t
-  // with their own l.
+void sphere_range(const UcsModel& model, DemState& state, long first, long last) {
   const double beta = model.options.stress_relaxation;
-#pragma omp parallel for schedule(static)
-  for (long s = 0; s < ns; ++s) {
+  for (long s = first; s < last; ++s) {
     Vec3 force{}, moment{};
     typename Symmetrisation::Sum sum{};
     for (int k = model.sphere_bond_offset[s]; k < model.sphere_bond_offset[s + 1]; ++k) {
-      const int entry = model.sphere_bonds[k];
-      const int b = entry >= 0 ? entry : ~entry;
-      const DemState::BondResult& r = state.bond_result[b];
-      const double l = model.sphere_bond_branch[k];  // |l| of this end
-      const double sign = entry >= 0 ? 1.0 : -1.0;   // the force on j is −F_i
+      const SphereBondEnd& end = model.sphere_bond_ends[std::size_t(k)];
+      const int b = end.bond;
+      const double l = end.branch;           // |l| of this end
+      const double sign = double(end.sign);  // the force on j is −F_i
+      const DemState::BondResult& r = state.bond_result[std::size_t(b)];
       force += sign * r.force;
       if constexpr (Dashpot::on) force += sign * state.damping_force[b];
       Symmetrisation::add(sum, l, r.normal, r.force);
@@ -195,8 +226,9 @@ auto choose(int index, F&& f) {
   return result;
 }
 
-using BondPass = void (*)(const UcsModel&, DemState&, double, bool);
-using SpherePass = void (*)(const UcsModel&, DemState&);
+using Prepare = void (*)(const UcsModel&, DemState&);
+using BondRange = void (*)(const UcsModel&, DemState&, double, bool, long, long, int, int);
+using SphereRange = void (*)(const UcsModel&, DemState&, long, long);
 
 int normal_index(const ModelOptions& o) {
   return o.law.poisson_term ? 1 : 0;
@@ -231,7 +263,7 @@ BondKernel resolve_bond_kernel(const ModelOptions& o) {
   const int extra = o.skin_extra_terms ? 0 : 1, dashpot = o.bond_damping_ratio > 0 ? 1 : 0;
   const int symmetrisation = o.symmetrisation == Symmetrisation::max_magnitude ? 1 : 0;
   // Each level picks one component and records its name; the innermost returns the instance.
-  k.bond_pass = choose<SpringNormal, PoissonNormal>(normal_index(o), [&](auto normal) {
+  k.bond_range = choose<SpringNormal, PoissonNormal>(normal_index(o), [&](auto normal) {
     using N = typename decltype(normal)::type;
     k.normal = N::name;
     return choose<SpringTangential, StressShear, NormBoundedStressShear,
@@ -249,13 +281,13 @@ BondKernel resolve_bond_kernel(const ModelOptions& o) {
                   return choose<NoDashpot, BondDashpot>(dashpot, [&](auto damp) {
                     using D = typename decltype(damp)::type;
                     k.dashpot = D::name;
-                    return BondPass(&bond_pass<N, T, S, R, D>);
+                    return BondRange(&bond_range<N, T, S, R, D>);
                   });
                 });
           });
         });
   });
-  k.sphere_pass =
+  k.sphere_range =
       choose<MeanSymmetrisation, MaxMagnitudeSymmetrisation>(symmetrisation, [&](auto sym) {
         using Y = typename decltype(sym)::type;
         k.symmetrisation = Y::name;
@@ -263,11 +295,89 @@ BondKernel resolve_bond_kernel(const ModelOptions& o) {
           using R = typename decltype(rot)::type;
           return choose<NoDashpot, BondDashpot>(dashpot, [&](auto damp) {
             using D = typename decltype(damp)::type;
-            return SpherePass(&sphere_pass<Y, R, D>);
+            return SphereRange(&sphere_range<Y, R, D>);
+          });
+        });
+      });
+  k.prepare =
+      choose<SpringTangential, StressShear, NormBoundedStressShear, ComponentClippedStressShear,
+             StrainShear>(tangential_index(o), [&](auto tangential) {
+        using T = typename decltype(tangential)::type;
+        return choose<NoRotation, FreeRotation, SpringRotation>(rotation_index(o), [&](auto rot) {
+          using R = typename decltype(rot)::type;
+          return choose<NoDashpot, BondDashpot>(dashpot, [&](auto damp) {
+            using D = typename decltype(damp)::type;
+            return Prepare(&prepare<T, R, D>);
           });
         });
       });
   return k;
+}
+
+KernelSchedule kernel_schedule(const BondList& bonds, std::size_t spheres) {
+  KernelSchedule k;
+  const std::size_t nb = bonds.size();
+  bool canonical = true;
+  for (std::size_t b = 0; b < nb && canonical; ++b)
+    canonical = bonds.i[b] < bonds.j[b] && (b == 0 || bonds.i[b - 1] <= bonds.i[b]);
+  if (!canonical) return k;
+  k.own_bond_offset.assign(spheres + 1, 0);
+  for (std::size_t b = 0; b < nb; ++b) ++k.own_bond_offset[std::size_t(bonds.i[b]) + 1];
+  for (std::size_t s = 0; s < spheres; ++s) k.own_bond_offset[s + 1] += k.own_bond_offset[s];
+  // lowest_reaching[s] = min i over the bonds (i, j) with j >= s, as a suffix minimum.
+  k.lowest_reaching.assign(spheres + 1, int(spheres));
+  for (std::size_t b = 0; b < nb; ++b) {
+    int& low = k.lowest_reaching[std::size_t(bonds.j[b])];
+    low = std::min(low, int(bonds.i[b]));
+  }
+  for (std::size_t s = spheres; s-- > 0;)
+    k.lowest_reaching[s] = std::min(k.lowest_reaching[s], k.lowest_reaching[s + 1]);
+  return k;
+}
+
+void run_bond_kernel(const UcsModel& model, DemState& state, double dt, bool store_bond_forces) {
+  const BondKernel& kernel = model.kernel;
+  const KernelSchedule& schedule = model.schedule;
+  const long ns = long(model.spheres()), nb = long(model.bonds.size());
+  kernel.prepare(model, state);
+  if (schedule.own_bond_offset.empty()) {
+    // Bonds in no particular order: all the bonds, then all the spheres.
+#pragma omp parallel
+    {
+#pragma omp for schedule(static)
+      for (long first = 0; first < nb; first += sphere_chunk * 8)
+        kernel.bond_range(model, state, dt, store_bond_forces, first,
+                          std::min(nb, first + sphere_chunk * 8), 0, int(ns));
+#pragma omp for schedule(static)
+      for (long first = 0; first < ns; first += sphere_chunk)
+        kernel.sphere_range(model, state, first, std::min(ns, first + sphere_chunk));
+    }
+    return;
+  }
+  const int* own = schedule.own_bond_offset.data();
+#pragma omp parallel
+  {
+    int thread = 0, threads = 1;
+#ifdef _OPENMP
+    thread = omp_get_thread_num();
+    threads = omp_get_num_threads();
+#endif
+    // This thread's spheres [begin, end), and the bonds they own (their end i is in it).
+    const long begin = ns * thread / threads, end = ns * (thread + 1) / threads;
+    // The bonds that reach past `end` first, while every stress is still the lagged one: their
+    // end j belongs to a later thread, which reads them, and whose stresses they read.
+    for (long s = std::max<long>(begin, schedule.lowest_reaching[std::size_t(end)]); s < end; ++s)
+      kernel.bond_range(model, state, dt, store_bond_forces, own[s], own[s + 1], int(end), int(ns));
+#pragma omp barrier
+    // Then chunk by chunk, each chunk's own bonds and then its spheres: a sphere's bonds with a
+    // lower end i were computed with an earlier chunk (or above), those with i = the sphere with
+    // this one, and the bonds still to come read only stresses of later spheres.
+    for (long first = begin; first < end; first += sphere_chunk) {
+      const long last = std::min(end, first + sphere_chunk);
+      kernel.bond_range(model, state, dt, store_bond_forces, own[first], own[last], 0, int(end));
+      kernel.sphere_range(model, state, first, last);
+    }
+  }
 }
 
 }  // namespace demfem::dem

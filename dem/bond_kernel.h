@@ -3,24 +3,46 @@
 // the model's choices, and the solver calls it every step without looking at a choice again.
 #pragma once
 
+#include <cstddef>
 #include <string>
+#include <vector>
 
 namespace demfem::dem {
 
 struct UcsModel;
 struct DemState;
 struct ModelOptions;
+struct BondList;
 
-// The two passes of one force evaluation (docs/dem.md, "Parallel forces"): over bonds, then
-// over spheres.
+// The parts of one force evaluation (docs/dem.md, "Parallel forces"), which run_bond_kernel
+// schedules over the threads: the bonds' forces, then each sphere's gathered sums.
 struct BondKernel {
-  void (*bond_pass)(const UcsModel&, DemState&, double dt, bool store_bond_forces) = nullptr;
-  void (*sphere_pass)(const UcsModel&, DemState&) = nullptr;
+  // Scratch sized for the evaluation; the displacement gradients (strain source).
+  void (*prepare)(const UcsModel&, DemState&) = nullptr;
+  // The bonds b in [first, last) whose end j is in [j_begin, j_end): their forces.
+  void (*bond_range)(const UcsModel&, DemState&, double dt, bool store_bond_forces, long first,
+                     long last, int j_begin, int j_end) = nullptr;
+  // The spheres [first, last), once all their bonds are done: net forces, moments, stresses.
+  void (*sphere_range)(const UcsModel&, DemState&, long first, long last) = nullptr;
   // The component of each kind, by its scene name (recorded in summary.json).
   std::string normal, tangential, skin_terms, symmetrisation, rotation, dashpot;
 };
 
 // Throws std::invalid_argument for a combination the kernel cannot run.
 BondKernel resolve_bond_kernel(const ModelOptions& options);
+
+// The order the kernel visits bonds in. With the bonds in BondList's order (i < j, sorted by i)
+// each sphere owns the bonds of which it is end i, a contiguous range; a sphere is finished once
+// its own bonds are done, since those with a lower end i come earlier. Empty for any other
+// order: the kernel then does all bonds, then all spheres.
+struct KernelSchedule {
+  std::vector<int> own_bond_offset;  // sphere s owns bonds [offset[s], offset[s + 1])
+  std::vector<int> lowest_reaching;  // s = 0..N: the lowest end i of a bond whose end j >= s
+};
+
+KernelSchedule kernel_schedule(const BondList& bonds, std::size_t spheres);
+
+// One force evaluation with the model's kernel (explicit_solver.h, evaluate_bond_forces).
+void run_bond_kernel(const UcsModel& model, DemState& state, double dt, bool store_bond_forces);
 
 }  // namespace demfem::dem

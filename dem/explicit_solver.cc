@@ -35,8 +35,7 @@ void sync_previous_spring(const UcsModel& model, DemState& state) {
 
 void evaluate_bond_forces(const UcsModel& model, DemState& state, double dt,
                           bool store_bond_forces) {
-  model.kernel.bond_pass(model, state, dt, store_bond_forces);
-  model.kernel.sphere_pass(model, state);
+  run_bond_kernel(model, state, dt, store_bond_forces);
   take_donor_stresses(model, state.stress);
 }
 

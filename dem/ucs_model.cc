@@ -265,17 +265,22 @@ UcsModel make_ucs_model(Packing packing, BondList bonds, std::vector<double> are
   for (std::size_t s = 0; s < ns; ++s)
     m.sphere_bond_offset[s + 1] = m.sphere_bond_offset[s] + m.coordination[s];
   m.sphere_bonds.resize(2 * nb);
-  m.sphere_bond_branch.resize(2 * nb);
+  m.sphere_bond_ends.resize(2 * nb);
   {
     std::vector<int> next(m.sphere_bond_offset.begin(), m.sphere_bond_offset.end() - 1);
     for (std::size_t b = 0; b < nb; ++b) {
       const int ki = next[bonds.i[b]]++, kj = next[bonds.j[b]]++;
       m.sphere_bonds[ki] = int(b);
       m.sphere_bonds[kj] = ~int(b);
-      m.sphere_bond_branch[ki] = m.branch_i[b];
-      m.sphere_bond_branch[kj] = m.branch_j[b];
+      m.sphere_bond_ends[ki] = {int(b), 1.0f, m.branch_i[b]};
+      m.sphere_bond_ends[kj] = {int(b), -1.0f, m.branch_j[b]};
     }
   }
+  m.bond_records.resize(nb);
+  for (std::size_t b = 0; b < nb; ++b)
+    m.bond_records[b] = {bonds.i[b], bonds.j[b], m.offset0[b], bonds.initial_length[b],
+                         areas[b],   m.kn[b],    m.kt[b]};
+  m.schedule = kernel_schedule(bonds, ns);
   m.area = std::move(areas);
   m.bonds = std::move(bonds);
   m.packing = std::move(packing);

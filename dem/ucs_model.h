@@ -91,6 +91,24 @@ struct WallBond {
 // z = Lz (compare::PowerDiagram::wall_area_by_plane).
 using WallAreas = std::vector<std::array<double, 6>>;
 
+// The constants of one bond that its force reads every step, packed in one cache line so that
+// the bond pass streams one array instead of seven (the per-bond arrays of UcsModel stay the
+// reference; bond_records holds the same values, in bond order).
+struct alignas(64) BondRecord {
+  int i = 0, j = 0;
+  Vec3 offset0;               // X0_j − X0_i
+  double initial_length = 0;  // L0
+  double area = 0, kn = 0, kt = 0;
+};
+
+// One end of a bond in its sphere's list (UcsModel::sphere_bond_ends): the bond, the sign of
+// its force on this end (+1 end i, −1 end j: F_j = −F_i) and this end's branch |l|.
+struct SphereBondEnd {
+  int bond = 0;
+  float sign = 1;
+  double branch = 0;
+};
+
 struct UcsModel {
   Packing packing;
   BondList bonds;
@@ -119,7 +137,8 @@ struct UcsModel {
   // owning [sphere_bond_offset[s], sphere_bond_offset[s + 1]). Lets forces be gathered, not
   // scattered (deterministic in parallel).
   std::vector<int> sphere_bond_offset, sphere_bonds;
-  std::vector<double> sphere_bond_branch;  // |l| of the sphere's end, per entry
+  std::vector<SphereBondEnd> sphere_bond_ends;  // the same entries, with sign and |l|
+  std::vector<BondRecord> bond_records;         // per bond, in bond order
   // Wall bonds (platen_contact = cells), sorted by sphere; sphere s owns
   // [sphere_wall_offset[s], sphere_wall_offset[s + 1]) (all zero without wall bonds).
   std::vector<WallBond> wall_bonds;
@@ -131,7 +150,8 @@ struct UcsModel {
   std::vector<double> dashpot_normal, dashpot_tangential;    // N s/m
   std::vector<double> bending_stiffness, torsion_stiffness;  // N m/rad
   std::vector<double> dashpot_bending, dashpot_torsion;      // N m s/rad (springs + dashpot)
-  BondKernel kernel;  // the law's components, resolved from `options` (dem/bond_kernel.h)
+  BondKernel kernel;        // the law's components, resolved from `options` (dem/bond_kernel.h)
+  KernelSchedule schedule;  // the order the kernel visits the bonds in (dem/bond_kernel.h)
 
   std::size_t spheres() const { return packing.size(); }
 };

@@ -118,7 +118,7 @@ void sphere_pass(const UcsModel& model, DemState& state, const BaselineScratch& 
       const int entry = model.sphere_bonds[k];
       const int b = entry >= 0 ? entry : ~entry;
       const BaselineScratch::BondResult& r = scratch.bond_result[b];
-      const double l = model.sphere_bond_branch[k];
+      const double l = scratch.sphere_bond_branch[k];
       const double sign = entry >= 0 ? 1.0 : -1.0;
       force += sign * r.force;
       Symmetrisation::add(sum, l, r.normal, r.force);
@@ -143,6 +143,15 @@ void sphere_pass(const UcsModel& model, DemState& state, const BaselineScratch& 
 
 void baseline_evaluate_bond_forces(const UcsModel& model, DemState& state, BaselineScratch& scratch,
                                    double dt, bool store_bond_forces) {
+  if (scratch.sphere_bond_branch.size() != model.sphere_bonds.size()) {
+    // The model's per-entry branch array as it was (the model now packs it with the entries).
+    scratch.sphere_bond_branch.resize(model.sphere_bonds.size());
+    for (std::size_t k = 0; k < model.sphere_bonds.size(); ++k) {
+      const int entry = model.sphere_bonds[k];
+      scratch.sphere_bond_branch[k] =
+          entry >= 0 ? model.branch_i[std::size_t(entry)] : model.branch_j[std::size_t(~entry)];
+    }
+  }
   if (model.options.law.poisson_term)
     bond_pass<PoissonNormal, StressShear, ExtraTermsEverywhere>(model, state, scratch, dt,
                                                                 store_bond_forces);

@@ -15,6 +15,7 @@ struct BaselineScratch {
     Vec3 force, normal;  // force on sphere i, current unit normal
   };
   std::vector<BondResult> bond_result;
+  std::vector<double> sphere_bond_branch;  // |l| of the sphere's end, per sphere_bonds entry
 };
 
 // The standard law (both extra terms off) or the improved one (both on), no rotations, no
