@@ -3,3 +3,7 @@ if(benchmark_FOUND)
   target_link_libraries(bench_dem PRIVATE demfem_dem benchmark::benchmark)
   target_compile_options(bench_dem PRIVATE ${DEMFEM_WARNINGS})
 endif()
+
+add_executable(kernel_ab kernel_ab.cc baseline_kernel.cc)
+target_link_libraries(kernel_ab PRIVATE demfem_dem)
+target_compile_options(kernel_ab PRIVATE ${DEMFEM_WARNINGS})
