@@ -26,9 +26,11 @@ constexpr double pi = 3.14159265358979323846;
 // RSS over a tiny run of the same scene, docs/reliability.md): the explicit DEM takes 2254 B a
 // sphere on the staggered lattice (6.56 bonds a sphere) and 1064 B on the cartesian (2.88), i.e.
 // 134 B a sphere + 323 B a bond, which predicts a generated random packing's 1207 B (3.30 bonds
-// a sphere) within 1 %; rounded up.
+// a sphere) within 1 %; rounded up. The force kernel's packed copies (issue 19: a 64-byte record
+// a bond, two 16-byte list entries instead of two 8-byte branches) add 80 B a bond, counted,
+// not yet re-measured.
 constexpr double dem_bytes_per_sphere = 200;
-constexpr double dem_bytes_per_bond = 350;
+constexpr double dem_bytes_per_bond = 430;
 // dem.solver = static on top of that: restarted GMRES keeps up to restart + 1 = 61 Krylov vectors
 // of the fixed-point unknowns, 3 displacements and 6 stresses a sphere (dem/static_solver.cc),
 // and the spring matrix with its factor or multigrid hierarchy: measured 9115 B a sphere on the
