@@ -86,7 +86,9 @@ TEST(Partition, EverySphereOwnedOnceInBalancedParts) {
       EXPECT_EQ(cost.ghosts[std::size_t(r)], long(part.global_sphere.size() - part.owned));
       EXPECT_EQ(cost.owned[std::size_t(r)], long(part.owned));
       EXPECT_LE(cost.neighbours[std::size_t(r)], parts - 1);
-      if (parts > 1) EXPECT_GE(cost.neighbours[std::size_t(r)], 1);
+      if (parts > 1) {
+        EXPECT_GE(cost.neighbours[std::size_t(r)], 1);
+      }
       owned += part.owned;
       for (char o : part.owned_bond) bonds += o != 0;
       for (std::size_t k = 0; k < part.owned; ++k)
