@@ -12,6 +12,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(DEMFEM_WITH_FEM "Build the deal.II continuum reference (fem/)" ON)
 option(DEMFEM_WITH_CGAL "Build the CGAL exact power-diagram areas (compare/)" ON)
+option(DEMFEM_WITH_ML "Offer Trilinos ML as the static DEM spring solver, if found" ON)
 option(DEMFEM_TESTS "Build the GoogleTest suite" ON)
 option(DEMFEM_BENCH "Build the Google Benchmark programs" ON)
 option(DEMFEM_FUZZ "Build the libFuzzer targets (clang; scripts/fuzz)" OFF)

@@ -249,6 +249,9 @@ void validate_run_inputs(const Scene& scene) {
 #else
   if (scene.fem_enabled) throw InputError("fem", "this build has no FEM (deal.II) stage");
 #endif
+  if (scene.dem.static_spring_solver == "ml" && !dem::MlSpringSolver::available())
+    throw InputError("dem.static_spring_solver",
+                     "\"ml\" needs Trilinos ML, which this build was configured without");
 #ifndef DEMFEM_HAVE_CGAL
   if (scene.dem.area_model == "exact" && scene.dem.area_file.empty())
     throw InputError("dem.area_model",
@@ -623,6 +626,7 @@ std::string solve_static(const RunContext& ctx, const dem::UcsModel& model, dem:
   so.max_iterations = int(s.dem.static_max_iterations);
   so.spring_solver = s.dem.static_spring_solver == "direct"      ? dem::SpringSolverKind::direct
                      : s.dem.static_spring_solver == "multigrid" ? dem::SpringSolverKind::multigrid
+                     : s.dem.static_spring_solver == "ml"        ? dem::SpringSolverKind::ml
                                                                  : dem::SpringSolverKind::automatic;
   so.gain = s.dem.static_gain == "always"  ? dem::GainEstimate::always
             : s.dem.static_gain == "never" ? dem::GainEstimate::never

@@ -336,7 +336,7 @@ Scene parse_scene(const nlohmann::json& json, const std::string& source_path) {
     JsonReader::require(d.static_max_iterations > 0, r.key_path("static_max_iterations"),
                         "must be > 0, got " + std::to_string(d.static_max_iterations));
     d.static_spring_solver =
-        r.choice("static_spring_solver", {"auto", "direct", "multigrid"}, "auto");
+        r.choice("static_spring_solver", {"auto", "direct", "multigrid", "ml"}, "auto");
     d.static_gain = r.choice("static_gain", {"auto", "always", "never"}, "auto");
     d.spectrum = r.integer("spectrum", 0);
     JsonReader::require(d.spectrum >= 0 && d.spectrum <= 50, r.key_path("spectrum"),

@@ -61,7 +61,7 @@ struct Scene {
     std::string solver = "explicit";  // explicit | static
     double static_tolerance = 1e-10;  // static: GMRES relative residual
     long static_max_iterations = 2000;
-    std::string static_spring_solver = "auto";  // auto | direct | multigrid
+    std::string static_spring_solver = "auto";  // auto | direct | multigrid | ml
     std::string static_gain = "auto";           // auto | always | never
     long spectrum = 0;            // leading eigenvalues of the lagged update / explicit step
     long spectrum_steps = 200;    // explicit: steps per application of the step operator

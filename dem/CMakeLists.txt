@@ -1,5 +1,5 @@
 # The DEM library. Must not depend on deal.II or CGAL.
-add_library(demfem_dem STATIC packing.cc bonds.cc random_packing.cc rattlers.cc area_models.cc ucs_model.cc bond_kernel.cc arnoldi.cc explicit_solver.cc stability.cc static_solver.cc multigrid.cc measure.cc wave_solver.cc)
+add_library(demfem_dem STATIC packing.cc bonds.cc random_packing.cc rattlers.cc area_models.cc ucs_model.cc bond_kernel.cc arnoldi.cc explicit_solver.cc stability.cc static_solver.cc multigrid.cc ml_solver.cc measure.cc wave_solver.cc)
 target_include_directories(demfem_dem PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_options(demfem_dem PRIVATE ${DEMFEM_WARNINGS})
 if(OpenMP_CXX_FOUND)
@@ -16,6 +16,27 @@ if(CHOLMOD_INCLUDE_DIR AND CHOLMOD_LIBRARY)
   target_compile_definitions(demfem_dem PRIVATE DEMFEM_HAVE_CHOLMOD)
 else()
   message(STATUS "CHOLMOD not found: the static DEM solver uses Eigen's simplicial LDLT")
+endif()
+
+# Trilinos ML (the Debian packages the FEM links through deal.II) for the spring solver "ml":
+# optional; without it that choice is refused. The headers come in as SYSTEM (they warn).
+# DEMFEM_WITH_ML=OFF builds as if it were absent.
+find_path(DEMFEM_TRILINOS_INCLUDE ml_MultiLevelPreconditioner.h PATH_SUFFIXES trilinos)
+set(DEMFEM_TRILINOS_LIBS "")
+foreach(lib trilinos_ml trilinos_epetra trilinos_epetraext trilinos_teuchosparameterlist
+            trilinos_teuchoscomm trilinos_teuchoscore)
+  find_library(DEMFEM_LIB_${lib} ${lib})
+  list(APPEND DEMFEM_TRILINOS_LIBS ${DEMFEM_LIB_${lib}})
+endforeach()
+if(DEMFEM_WITH_ML AND DEMFEM_TRILINOS_INCLUDE AND NOT "${DEMFEM_TRILINOS_LIBS}" MATCHES "NOTFOUND")
+  set(DEMFEM_HAVE_TRILINOS_ML ON CACHE INTERNAL "")
+  target_include_directories(demfem_dem SYSTEM PRIVATE ${DEMFEM_TRILINOS_INCLUDE})
+  target_link_libraries(demfem_dem PRIVATE ${DEMFEM_TRILINOS_LIBS} MPI::MPI_C)
+  target_compile_definitions(demfem_dem PRIVATE DEMFEM_HAVE_TRILINOS_ML)
+  message(STATUS "Trilinos ML found: the static solver offers the spring solver \"ml\"")
+else()
+  set(DEMFEM_HAVE_TRILINOS_ML OFF CACHE INTERNAL "")
+  message(STATUS "Trilinos ML not found: the spring solver \"ml\" is refused")
 endif()
 
 # HDF5/XDMF input-output, kept apart so that the law and solver tests do not link HDF5.

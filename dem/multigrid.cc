@@ -63,9 +63,42 @@ Aggregation aggregate(const RowMatrix& filtered) {
   return g;
 }
 
+// (G + G^T) / 2 with the zeros dropped: the Galerkin product is symmetric to round-off only, and
+// the coarsest factor reads one triangle, the smoother both. In place when the pattern is
+// symmetric (it is, for P^T A P of a symmetric A): no transposed copy and no sum beside G.
+RowMatrix symmetric_part(RowMatrix G) {
+  G.makeCompressed();
+  const Eigen::Index n = G.rows();
+  const int* outer = G.outerIndexPtr();
+  const int* inner = G.innerIndexPtr();
+  double* value = G.valuePtr();
+  // (j, i) for each stored (i, j), j > i; −1 where G lacks it.
+  auto mirror = [&](Eigen::Index i, int j) {
+    const int* at = std::lower_bound(inner + outer[j], inner + outer[j + 1], int(i));
+    return at != inner + outer[j + 1] && *at == i ? long(at - inner) : -1L;
+  };
+  bool symmetric_pattern = G.rows() == G.cols();
+  for (Eigen::Index i = 0; i < n && symmetric_pattern; ++i)
+    for (int k = outer[i]; k < outer[i + 1] && symmetric_pattern; ++k)
+      symmetric_pattern = inner[k] <= i || mirror(i, inner[k]) >= 0;
+  if (symmetric_pattern) {
+    for (Eigen::Index i = 0; i < n; ++i)
+      for (int k = outer[i]; k < outer[i + 1]; ++k)
+        if (inner[k] > i) {
+          const long t = mirror(i, inner[k]);
+          value[k] = value[t] = 0.5 * (value[k] + value[t]);
+        }
+  } else {
+    G = 0.5 * (G + RowMatrix(G.transpose()));  // not reached for a Galerkin product
+  }
+  G.prune(0.0);
+  G.data().squeeze();
+  return G;
+}
+
 }  // namespace
 
-MultigridSolver::MultigridSolver(const Eigen::SparseMatrix<double>& lower,
+MultigridSolver::MultigridSolver(Eigen::SparseMatrix<double> lower,
                                  const std::vector<int>& component, const MultigridOptions& options)
     : options_(options) {
   if (lower.rows() != lower.cols() || Eigen::Index(component.size()) != lower.rows())
@@ -83,6 +116,7 @@ MultigridSolver::MultigridSolver(const Eigen::SparseMatrix<double>& lower,
     levels_.push_back(std::move(l));
   };
   RowMatrix A = lower.selfadjointView<Eigen::Lower>();
+  lower = Eigen::SparseMatrix<double>();  // the full first level replaces it
   std::vector<int> comp = component;
   for (int level = 0;; ++level) {
     Level l;
@@ -117,80 +151,92 @@ MultigridSolver::MultigridSolver(const Eigen::SparseMatrix<double>& lower,
       return a != 0 && comp[j] == comp[i] &&
              std::abs(a) >= options_.strength * std::sqrt(diagonal(i) * diagonal(j));
     };
-    RowMatrix AF(n, n);
-    AF.reserve(l.A.nonZeros());
-    for (Eigen::Index i = 0; i < n; ++i) {
-      double lumped = 0;
-      for (RowMatrix::InnerIterator it(l.A, i); it; ++it) {
-        const Eigen::Index j = it.col();
-        const double a = it.value();
-        if (j != i && !strong_entry(i, j, a)) lumped += a;
-      }
-      AF.startVec(i);
-      for (RowMatrix::InnerIterator it(l.A, i); it; ++it) {
-        const Eigen::Index j = it.col();
-        const double a = it.value();
-        if (j == i) {
-          AF.insertBack(i, j) = a + lumped;
-        } else if (strong_entry(i, j, a)) {
-          AF.insertBack(i, j) = a;
+    // The filtered operator lives only until P is built (at 10^6 spheres it is as large as
+    // the first level): a scope of its own, left early when the aggregation no longer coarsens.
+    Aggregation g;
+    bool coarsening = true;
+    do {
+      RowMatrix AF(n, n);
+      AF.reserve(l.A.nonZeros());
+      for (Eigen::Index i = 0; i < n; ++i) {
+        double lumped = 0;
+        for (RowMatrix::InnerIterator it(l.A, i); it; ++it) {
+          const Eigen::Index j = it.col();
+          const double a = it.value();
+          if (j != i && !strong_entry(i, j, a)) lumped += a;
+        }
+        AF.startVec(i);
+        for (RowMatrix::InnerIterator it(l.A, i); it; ++it) {
+          const Eigen::Index j = it.col();
+          const double a = it.value();
+          if (j == i) {
+            AF.insertBack(i, j) = a + lumped;
+          } else if (strong_entry(i, j, a)) {
+            AF.insertBack(i, j) = a;
+          }
         }
       }
-    }
-    AF.finalize();
-    const Aggregation g = aggregate(AF);
-    if (g.count >= n || double(g.count) > 0.8 * double(n)) {  // no longer coarsening: stop here
+      AF.finalize();
+      g = aggregate(AF);
+      if (g.count >= n || double(g.count) > 0.8 * double(n)) {  // no longer coarsening: stop here
+        coarsening = false;
+        break;
+      }
+      // ω = 4 / (3 λmax(D_F^-1 A_F)), λmax bounded by Gershgorin like the smoother's: an
+      // underestimate would over-smooth the prolongator.
+      Vector inverse_filtered(n);
+      double filtered_lambda = 0;
+      for (Eigen::Index i = 0; i < n; ++i) {
+        const double d = AF.coeff(i, i);
+        if (!(d > 0))
+          throw std::invalid_argument("multigrid: a filtered diagonal entry is not positive");
+        inverse_filtered(i) = 1.0 / d;
+        double row = 0;
+        for (RowMatrix::InnerIterator it(AF, i); it; ++it) row += std::abs(it.value());
+        filtered_lambda = std::max(filtered_lambda, row / d);
+      }
+      const double omega = 4.0 / (3.0 * filtered_lambda);
+
+      // P = (I − ω D_F^-1 A_F) P_tent, P_tent(i, agg(i)) = 1: unnormalised, so that each
+      // component's constant is the near-kernel on every level (the coarse constant interpolates
+      // to the fine one) and the lumping above stays exact there; each row's entries merged by
+      // aggregate.
+      l.P.resize(n, g.count);
+      l.P.reserve(AF.nonZeros());
+      std::vector<std::pair<int, double>> row;
+      for (Eigen::Index i = 0; i < n; ++i) {
+        row.clear();
+        row.emplace_back(g.of[i], 1.0);
+        for (RowMatrix::InnerIterator it(AF, i); it; ++it) {
+          const int a = g.of[it.col()];
+          row.emplace_back(a, -omega * inverse_filtered(i) * it.value());
+        }
+        std::sort(row.begin(), row.end(),
+                  [](const auto& x, const auto& y) { return x.first < y.first; });
+        l.P.startVec(i);
+        for (std::size_t k = 0; k < row.size();) {
+          double v = 0;
+          const int a = row[k].first;
+          for (; k < row.size() && row[k].first == a; ++k) v += row[k].second;
+          if (v != 0) l.P.insertBack(i, a) = v;
+        }
+      }
+      l.P.finalize();
+      l.P.data().squeeze();  // reserved for A_F's entries: give back what P did not use
+    } while (false);
+    if (!coarsening) {
       make_coarsest(std::move(l));
       break;
     }
-    // ω = 4 / (3 λmax(D_F^-1 A_F)), λmax bounded by Gershgorin like the smoother's: an
-    // underestimate would over-smooth the prolongator.
-    Vector inverse_filtered(n);
-    double filtered_lambda = 0;
-    for (Eigen::Index i = 0; i < n; ++i) {
-      const double d = AF.coeff(i, i);
-      if (!(d > 0))
-        throw std::invalid_argument("multigrid: a filtered diagonal entry is not positive");
-      inverse_filtered(i) = 1.0 / d;
-      double row = 0;
-      for (RowMatrix::InnerIterator it(AF, i); it; ++it) row += std::abs(it.value());
-      filtered_lambda = std::max(filtered_lambda, row / d);
-    }
-    const double omega = 4.0 / (3.0 * filtered_lambda);
-
-    // P = (I − ω D_F^-1 A_F) P_tent, P_tent(i, agg(i)) = 1: unnormalised, so that each
-    // component's constant is the near-kernel on every level (the coarse constant interpolates
-    // to the fine one) and the lumping above stays exact there; each row's entries merged by
-    // aggregate.
-    l.P.resize(n, g.count);
-    l.P.reserve(AF.nonZeros());
-    std::vector<std::pair<int, double>> row;
-    for (Eigen::Index i = 0; i < n; ++i) {
-      row.clear();
-      row.emplace_back(g.of[i], 1.0);
-      for (RowMatrix::InnerIterator it(AF, i); it; ++it) {
-        const int a = g.of[it.col()];
-        row.emplace_back(a, -omega * inverse_filtered(i) * it.value());
-      }
-      std::sort(row.begin(), row.end(),
-                [](const auto& x, const auto& y) { return x.first < y.first; });
-      l.P.startVec(i);
-      for (std::size_t k = 0; k < row.size();) {
-        double v = 0;
-        const int a = row[k].first;
-        for (; k < row.size() && row[k].first == a; ++k) v += row[k].second;
-        if (v != 0) l.P.insertBack(i, a) = v;
-      }
-    }
-    l.P.finalize();
-    l.R = l.P.transpose();
     {
-      const RowMatrix AP = l.A * l.P;
-      const RowMatrix galerkin = l.R * AP;
-      // Symmetric to round-off only: make it exactly so (the coarsest factor reads one
-      // triangle, the smoother both), and drop the zeros the product leaves.
-      A = 0.5 * (galerkin + RowMatrix(galerkin.transpose()));
-      A.prune(0.0);
+      // P^T A P, with no R kept (the V-cycle restricts by P^T directly: the same sums in the
+      // same order) and A P freed as soon as it is used.
+      RowMatrix galerkin;
+      {
+        const RowMatrix AP = l.A * l.P;
+        galerkin = RowMatrix(l.P.transpose()) * AP;
+      }
+      A = symmetric_part(std::move(galerkin));
     }
     std::vector<int> coarse_comp(g.count);
     for (Eigen::Index i = 0; i < n; ++i) coarse_comp[g.of[i]] = comp[i];
@@ -232,7 +278,7 @@ void MultigridSolver::vcycle(std::size_t level, const Vector& b, Vector& x) cons
   }
   x.setZero(b.size());
   smooth(l, b, x, true);
-  const Vector coarse_b = l.R * (b - l.A * x);
+  const Vector coarse_b = l.P.transpose() * (b - l.A * x);
   Vector coarse_x;
   vcycle(level + 1, coarse_b, coarse_x);
   x.noalias() += l.P * coarse_x;
@@ -245,55 +291,10 @@ void MultigridSolver::precondition(const Vector& r, Vector& z) const {
 
 CgOutcome MultigridSolver::solve(const Vector& b, Vector& x, double tolerance,
                                  int max_iterations) const {
-  CgOutcome out;
   const RowMatrix& A = levels_.front().A;
-  const double bnorm = b.norm();
-  if (x.size() != b.size()) x.setZero(b.size());
-  if (bnorm == 0) {
-    x.setZero();
-    out.converged = true;
-    return out;
-  }
-  Vector r = b - A * x;
-  out.residual = r.norm() / bnorm;
-  if (out.residual <= tolerance) {
-    out.converged = true;
-    return out;
-  }
-  Vector z, p, q;
-  vcycle(0, r, z);
-  p = z;
-  double rz = r.dot(z);
-  // A breakdown (p·Kp or r·z not positive, or not finite) means K or the preconditioner is not
-  // positive definite: stop at once rather than iterate on it.
-  bool breakdown = !(rz > 0);
-  while (!breakdown && out.iterations < max_iterations) {
-    ++out.iterations;
-    q.noalias() = A * p;
-    const double pq = p.dot(q);
-    if (!(pq > 0) || !std::isfinite(pq)) {
-      breakdown = true;
-      break;
-    }
-    const double alpha = rz / pq;
-    x += alpha * p;
-    r -= alpha * q;
-    out.residual = r.norm() / bnorm;
-    if (out.residual <= tolerance) break;
-    vcycle(0, r, z);
-    const double rz_next = r.dot(z);
-    if (!(rz_next > 0) || !std::isfinite(rz_next)) {
-      breakdown = true;
-      break;
-    }
-    p = z + (rz_next / rz) * p;
-    rz = rz_next;
-  }
-  // The recursively updated residual drifts from the true one near round-off: judge by b − K x.
-  out.residual = (b - A * x).norm() / bnorm;
-  out.breakdown = breakdown;
-  out.converged = !breakdown && std::isfinite(out.residual) && out.residual <= tolerance;
-  return out;
+  return preconditioned_cg([&A](const Vector& p, Vector& q) { q.noalias() = A * p; },
+                           [this](const Vector& r, Vector& z) { vcycle(0, r, z); }, b, x, tolerance,
+                           max_iterations);
 }
 
 }  // namespace demfem::dem

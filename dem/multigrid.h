@@ -14,6 +14,8 @@
 #include <Eigen/SparseCholesky>
 #include <vector>
 
+#include "dem/pcg.h"
+
 namespace demfem::dem {
 
 struct MultigridOptions {
@@ -27,18 +29,11 @@ struct MultigridOptions {
   int max_levels = 25;
 };
 
-struct CgOutcome {
-  int iterations = 0;
-  double residual = 0;  // ||b - K x|| / ||b||, the true residual at exit
-  bool converged = false;
-  bool breakdown = false;  // K or the preconditioner found not positive definite
-};
-
 class MultigridSolver {
  public:
   // `lower`: the lower triangle of a symmetric positive definite matrix; `component[d]` the
   // displacement component (0, 1, 2) of unknown d.
-  MultigridSolver(const Eigen::SparseMatrix<double>& lower, const std::vector<int>& component,
+  MultigridSolver(Eigen::SparseMatrix<double> lower, const std::vector<int>& component,
                   const MultigridOptions& options = {});
 
   // Preconditioned CG from the initial guess in x, to ||b - K x|| <= tolerance ||b||.
@@ -57,8 +52,8 @@ class MultigridSolver {
  private:
   using RowMatrix = Eigen::SparseMatrix<double, Eigen::RowMajor>;
   struct Level {
-    RowMatrix A;     // this level's operator (full, symmetric)
-    RowMatrix P, R;  // prolongation from the next level and its transpose
+    RowMatrix A;  // this level's operator (full, symmetric)
+    RowMatrix P;  // prolongation from the next level (restriction: its transpose)
     Eigen::VectorXd inverse_diagonal;
     double lambda_max = 0;  // of D^-1 A, estimated
   };

@@ -18,6 +18,7 @@
 #include "dem/arnoldi.h"
 #include "dem/contact_law.h"
 #include "dem/law_components.h"
+#include "dem/ml_solver.h"
 #include "dem/multigrid.h"
 
 namespace demfem::dem {
@@ -88,44 +89,117 @@ class LinearNetwork {
     return c;
   }
 
-  // The spring stiffness (normal and tangential springs) on the free DOFs, lower triangle.
+  // 3 × sphere + component of each free DOF (the ML solver's numbering).
+  std::vector<long> node_dofs() const {
+    std::vector<long> nd(static_cast<std::size_t>(free_count_));
+    for (std::size_t d = 0; d < dof_.size(); ++d)
+      if (dof_[d] >= 0) nd[std::size_t(dof_[d])] = long(d);
+    return nd;
+  }
+
+  // The spring stiffness (normal and tangential springs) on the free DOFs, lower triangle,
+  // written column by column in place: a triplet list would hold 24 entries a bond (2.7 GB at
+  // 10^6 spheres) and a second copy while it is summed. Each entry sums its bonds in bond order,
+  // then its wall bonds, as the triplet assembly did, so that K is the same to the bit.
   Eigen::SparseMatrix<double> stiffness() const {
-    std::vector<Eigen::Triplet<double>> t;
-    t.reserve(model_.bonds.size() * 27);
-    for (std::size_t b = 0; b < model_.bonds.size(); ++b) {
-      const int ends[2] = {model_.bonds.i[b], model_.bonds.j[b]};
+    const std::size_t ns = model_.spheres(), nb = model_.bonds.size();
+    // The bonds and the wall bonds at each sphere, in order.
+    std::vector<std::size_t> bond_start(ns + 1, 0), wall_start(ns + 1, 0);
+    for (std::size_t b = 0; b < nb; ++b) {
+      ++bond_start[std::size_t(model_.bonds.i[b]) + 1];
+      ++bond_start[std::size_t(model_.bonds.j[b]) + 1];
+    }
+    for (const WallBond& w : model_.wall_bonds) ++wall_start[std::size_t(w.sphere) + 1];
+    for (std::size_t i = 0; i < ns; ++i) {
+      bond_start[i + 1] += bond_start[i];
+      wall_start[i + 1] += wall_start[i];
+    }
+    std::vector<std::size_t> bonds_at(bond_start.back()), walls_at(wall_start.back());
+    {
+      std::vector<std::size_t> next(bond_start.begin(), bond_start.end() - 1);
+      for (std::size_t b = 0; b < nb; ++b) {
+        bonds_at[next[std::size_t(model_.bonds.i[b])]++] = b;
+        bonds_at[next[std::size_t(model_.bonds.j[b])]++] = b;
+      }
+      next.assign(wall_start.begin(), wall_start.end() - 1);
+      for (std::size_t k = 0; k < model_.wall_bonds.size(); ++k)
+        walls_at[next[std::size_t(model_.wall_bonds[k].sphere)]++] = k;
+    }
+    const double wall_kt_factor = model_.options.platens == Platens::bonded ? 1.0 : 0.0;
+    auto bond_entry = [this](std::size_t b, int r, int c) {
       const Vec3 n = normal_[b];
       const double kn = model_.kn[b], kt = model_.kt[b];
-      for (int r = 0; r < 3; ++r)
-        for (int c = 0; c < 3; ++c) {
-          const double k = (kn - kt) * n[r] * n[c] + (r == c ? kt : 0.0);
-          // No structural zeros: on axis-aligned bonds (the whole cartesian lattice) the three
-          // displacement components decouple, and the factorisation then sees three
-          // independent systems instead of one three times larger.
-          if (k == 0.0) continue;
-          for (int a = 0; a < 2; ++a)
-            for (int e = 0; e < 2; ++e) {
-              const long dr = dof_[3 * ends[a] + r], dc = dof_[3 * ends[e] + c];
-              if (dr < 0 || dc < 0 || dr < dc) continue;
-              t.emplace_back(dr, dc, a == e ? k : -k);
-            }
-        }
-    }
+      return (kn - kt) * n[r] * n[c] + (r == c ? kt : 0.0);
+    };
     // A wall bond ties one sphere to a platen: a diagonal block only.
-    const double wall_kt_factor = model_.options.platens == Platens::bonded ? 1.0 : 0.0;
-    for (const WallBond& w : model_.wall_bonds) {
+    auto wall_entry = [&](std::size_t k, int r, int c) {
+      const WallBond& w = model_.wall_bonds[k];
       const Vec3 n = wall_normal(w.side);
       const double kt = wall_kt_factor * w.kt;
-      for (int r = 0; r < 3; ++r)
-        for (int c = 0; c <= r; ++c) {
-          const double k = (w.kn - kt) * n[r] * n[c] + (r == c ? kt : 0.0);
-          const long dr = dof_[3 * std::size_t(w.sphere) + r];
-          const long dc = dof_[3 * std::size_t(w.sphere) + c];
-          if (k != 0.0 && dr >= 0 && dc >= 0) t.emplace_back(std::max(dr, dc), std::min(dr, dc), k);
+      return (w.kn - kt) * n[r] * n[c] + (r == c ? kt : 0.0);
+    };
+    // Column (s, c): its rows in increasing order, `emit(row, value)`. No structural zeros: on
+    // axis-aligned bonds (the whole cartesian lattice) the three displacement components
+    // decouple, and the factorisation then sees three independent systems instead of one three
+    // times larger.
+    std::vector<std::pair<std::size_t, std::size_t>> later;  // (neighbour j > s, bond)
+    auto column = [&](std::size_t s, int c, auto&& emit) {
+      for (int r = c; r < 3; ++r) {
+        const long dr = dof_[3 * s + r];
+        if (dr < 0) continue;
+        double v = 0;
+        bool any = false;
+        for (std::size_t k = bond_start[s]; k < bond_start[s + 1]; ++k)
+          if (const double e = bond_entry(bonds_at[k], r, c); e != 0.0) v += e, any = true;
+        for (std::size_t k = wall_start[s]; k < wall_start[s + 1]; ++k)
+          if (const double e = wall_entry(walls_at[k], r, c); e != 0.0) v += e, any = true;
+        if (any) emit(dr, v);
+      }
+      for (std::size_t k = 0; k < later.size();) {
+        const std::size_t j = later[k].first;
+        std::size_t end = k;
+        while (end < later.size() && later[end].first == j) ++end;
+        for (int r = 0; r < 3; ++r) {
+          const long dr = dof_[3 * j + r];
+          if (dr < 0) continue;
+          double v = 0;
+          bool any = false;
+          for (std::size_t q = k; q < end; ++q)
+            if (const double e = bond_entry(later[q].second, r, c); e != 0.0) v += -e, any = true;
+          if (any) emit(dr, v);
         }
+        k = end;
+      }
+    };
+    auto neighbours_after = [&](std::size_t s) {
+      later.clear();
+      for (std::size_t k = bond_start[s]; k < bond_start[s + 1]; ++k) {
+        const std::size_t b = bonds_at[k];
+        const std::size_t j = std::size_t(model_.bonds.i[b]) == s ? std::size_t(model_.bonds.j[b])
+                                                                  : std::size_t(model_.bonds.i[b]);
+        if (j > s) later.emplace_back(j, b);
+      }
+      std::stable_sort(later.begin(), later.end(),
+                       [](const auto& x, const auto& y) { return x.first < y.first; });
+    };
+    long entries = 0;
+    for (std::size_t s = 0; s < ns; ++s) {
+      neighbours_after(s);
+      for (int c = 0; c < 3; ++c)
+        if (dof_[3 * s + c] >= 0) column(s, c, [&entries](long, double) { ++entries; });
     }
     Eigen::SparseMatrix<double> K(free_count_, free_count_);
-    K.setFromTriplets(t.begin(), t.end());
+    K.reserve(entries);
+    for (std::size_t s = 0; s < ns; ++s) {
+      neighbours_after(s);
+      for (int c = 0; c < 3; ++c) {
+        const long dc = dof_[3 * s + c];
+        if (dc < 0) continue;
+        K.startVec(dc);
+        column(s, c, [&K, dc](long dr, double v) { K.insertBack(dr, dc) = v; });
+      }
+    }
+    K.finalize();
     return K;
   }
 
@@ -271,13 +345,17 @@ struct SpringSolveError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-// K u = f on the free DOFs, by the factor or by multigrid-preconditioned CG.
+// K u = f on the free DOFs, by the factor or by CG preconditioned by either multigrid.
 class SpringSolver {
  public:
-  SpringSolver(const Eigen::SparseMatrix<double>& K, const std::vector<int>& component,
-               const MultigridOptions* multigrid) {
-    if (multigrid) {
-      multigrid_ = std::make_unique<MultigridSolver>(K, component, *multigrid);
+  SpringSolver(const Eigen::SparseMatrix<double>& K, const LinearNetwork& net, long spheres,
+               SpringSolverKind kind, const StaticOptions& options) {
+    if (kind == SpringSolverKind::multigrid) {
+      multigrid_ = std::make_unique<MultigridSolver>(K, net.components(), options.multigrid);
+      return;
+    }
+    if (kind == SpringSolverKind::ml) {
+      ml_ = std::make_unique<MlSpringSolver>(K, net.node_dofs(), spheres, options.ml);
       return;
     }
     factor_ = std::make_unique<SpringFactor>();
@@ -290,8 +368,11 @@ class SpringSolver {
           "the spring network is singular: some spheres or clusters are held by no bond");
   }
 
-  const MultigridSolver& hierarchy() const {
-    return *multigrid_;
+  int levels() const {
+    return multigrid_ ? multigrid_->levels() : ml_ ? ml_->levels() : 0;
+  }
+  double operator_complexity() const {
+    return multigrid_ ? multigrid_->operator_complexity() : ml_ ? ml_->operator_complexity() : 0;
   }
   SpringFactor& factor() const {
     return *factor_;
@@ -306,15 +387,17 @@ class SpringSolver {
   // `tolerance`: relative residual of the CG solve (the factor is exact).
   Vector solve(const Vector& rhs, double tolerance) const {
     ++solves_;
-    if (!multigrid_) return factor_->solve(rhs);
+    if (factor_) return factor_->solve(rhs);
     Vector u = Vector::Zero(rhs.size());
-    const CgOutcome o = multigrid_->solve(rhs, u, tolerance, 1000);
+    const CgOutcome o = multigrid_ ? multigrid_->solve(rhs, u, tolerance, 1000)
+                                   : ml_->solve(rhs, u, tolerance, 1000);
     cg_iterations_ += o.iterations;
     if (!o.converged) {
       char text[160];
       std::snprintf(text, sizeof text,
-                    "multigrid CG on the spring network %s %.3g after %d iterations "
+                    "%s CG on the spring network %s %.3g after %d iterations "
                     "(tolerance %.3g)",
+                    multigrid_ ? "multigrid" : "ML",
                     o.breakdown ? "broke down (not positive definite) at" : "reached", o.residual,
                     o.iterations, tolerance);
       throw SpringSolveError(text);
@@ -325,6 +408,7 @@ class SpringSolver {
  private:
   std::unique_ptr<SpringFactor> factor_;
   std::unique_ptr<MultigridSolver> multigrid_;
+  std::unique_ptr<MlSpringSolver> ml_;
   mutable long solves_ = 0, cg_iterations_ = 0;
 };
 
@@ -492,6 +576,11 @@ GmresOutcome gmres(const Apply& apply, const Vector& b, Vector& x, double tolera
 
 }  // namespace
 
+SpringSystem spring_system(const UcsModel& model, double strain) {
+  const LinearNetwork net(model, strain);
+  return {net.stiffness(), net.components(), net.node_dofs(), long(model.spheres())};
+}
+
 StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options) {
   const auto start = Clock::now();
   if (model.options.law.rotations)
@@ -503,19 +592,30 @@ StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options)
         "the max-magnitude symmetrisation is not linear: use the explicit solver");
   StaticResult r;
   const LinearNetwork net(model, options.strain);
-  const Eigen::SparseMatrix<double> K = net.stiffness();
-  r.matrix_nonzeros = K.nonZeros();
-  const bool multigrid = options.spring_solver == SpringSolverKind::multigrid ||
-                         (options.spring_solver == SpringSolverKind::automatic &&
-                          net.free_count() > options.multigrid_above_unknowns);
+  const SpringSolverKind kind =
+      options.spring_solver != SpringSolverKind::automatic  ? options.spring_solver
+      : net.free_count() > options.multigrid_above_unknowns ? SpringSolverKind::multigrid
+                                                            : SpringSolverKind::direct;
+  if (kind == SpringSolverKind::ml && !MlSpringSolver::available())
+    throw std::invalid_argument(
+        "the spring solver \"ml\" needs Trilinos ML, which this build was configured without");
   check_every_cluster_supported(model, net);
-  const SpringSolver springs(K, net.components(), multigrid ? &options.multigrid : nullptr);
-  r.factor_seconds = seconds_since(start);
-  r.spring_solver = multigrid ? "multigrid" : "direct";
-  if (multigrid) {
-    r.multigrid_levels = springs.hierarchy().levels();
-    r.multigrid_complexity = springs.hierarchy().operator_complexity();
+  std::unique_ptr<const SpringSolver> built;
+  {
+    // K itself is not needed once the solver holds its own copy (the hierarchy's first level,
+    // the Epetra matrix, the factor): free it before GMRES allocates its vectors.
+    const Eigen::SparseMatrix<double> K = net.stiffness();
+    r.matrix_nonzeros = K.nonZeros();
+    built = std::make_unique<const SpringSolver>(K, net, long(model.spheres()), kind, options);
   }
+  const SpringSolver& springs = *built;
+  r.factor_seconds = seconds_since(start);
+  r.spring_solver = kind == SpringSolverKind::multigrid ? "multigrid"
+                    : kind == SpringSolverKind::ml      ? "ml"
+                                                        : "direct";
+  const bool multigrid = kind != SpringSolverKind::direct;  // an iterative spring solve
+  r.multigrid_levels = springs.levels();
+  r.multigrid_complexity = springs.operator_complexity();
 #ifdef DEMFEM_HAVE_CHOLMOD
   if (!multigrid) {
     r.factor_nonzeros = springs.factor().cholmod().lnz;

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "dem/explicit_solver.h"
+#include "dem/ml_solver.h"
 #include "dem/multigrid.h"
 #include "dem/ucs_model.h"
 
@@ -25,8 +26,9 @@ namespace demfem::dem {
 
 // How K u = f is solved: a Cholesky factor (exact, paid once, ~N^2 flops on a 3D network) or
 // multigrid-preconditioned CG (~N per solve, to a tolerance). `automatic` takes the factor up to
-// `multigrid_above_unknowns` free displacements.
-enum class SpringSolverKind { automatic, direct, multigrid };
+// `multigrid_above_unknowns` free displacements. `ml`: the same CG preconditioned by Trilinos
+// ML's smoothed aggregation (dem/ml_solver.h; refused in a build without Trilinos).
+enum class SpringSolverKind { automatic, direct, multigrid, ml };
 // When the feedback gain is estimated (each power iteration is one sparse solve): `automatic`
 // whenever the solves are cheap (the direct factor) and whenever GMRES fails, to say why.
 enum class GainEstimate { automatic, always, never };
@@ -43,6 +45,7 @@ struct StaticOptions {
   SpringSolverKind spring_solver = SpringSolverKind::automatic;
   long multigrid_above_unknowns = 50'000;
   MultigridOptions multigrid;
+  MlOptions ml;
 };
 
 struct StaticResult {
@@ -63,14 +66,24 @@ struct StaticResult {
   long equations = 0;           // unknowns of the fixed point: free displacements + 6 N stresses
   long matrix_nonzeros = 0;     // of the spring stiffness matrix (lower triangle)
   double factor_nonzeros = 0, factor_flops = 0;  // of its Cholesky factor (CHOLMOD; 0 otherwise)
-  std::string spring_solver;                     // "direct" or "multigrid"
-  int multigrid_levels = 0;
-  double multigrid_complexity = 0;            // Σ level nonzeros / nonzeros of K
-  long spring_solves = 0, cg_iterations = 0;  // multigrid: CG iterations over all solves
+  std::string spring_solver;                     // "direct", "multigrid" or "ml"
+  int multigrid_levels = 0;                      // of either multigrid (hand-written or ML)
+  double multigrid_complexity = 0;               // Σ level nonzeros / nonzeros of K
+  long spring_solves = 0, cg_iterations = 0;     // multigrid: CG iterations over all solves
   // factor_seconds: the spring solver's setup (the factor, or the multigrid hierarchy).
   double factor_seconds = 0, solve_seconds = 0, gain_seconds = 0, wall_seconds = 0;
   std::string failure;  // why it did not converge, empty if it did
 };
+
+// The static solver's spring stiffness K (lower triangle on the free displacements) with the
+// numberings the two multigrids read: for the spring solvers' benchmark (bench/dem).
+struct SpringSystem {
+  Eigen::SparseMatrix<double> lower;
+  std::vector<int> component;  // displacement component of each free unknown (hand-written AMG)
+  std::vector<long> node_dof;  // 3 × sphere + component of each free unknown (ML)
+  long spheres = 0;
+};
+SpringSystem spring_system(const UcsModel& model, double strain);
 
 // Throws std::invalid_argument for models it cannot solve (rotational DOFs, a singular spring
 // network: a sphere or a cluster held by nothing).

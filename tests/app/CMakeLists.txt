@@ -10,6 +10,9 @@ endif()
 if(TARGET demfem_power)
   list(APPEND DEMFEM_BUILT_WITH cgal)
 endif()
+if(DEMFEM_HAVE_TRILINOS_ML)
+  list(APPEND DEMFEM_BUILT_WITH ml)
+endif()
 string(REPLACE ";" "," DEMFEM_BUILT_WITH "${DEMFEM_BUILT_WITH}")
 
 add_test(NAME app.bad_input_corpus
@@ -18,6 +21,11 @@ add_test(NAME app.bad_input_corpus
 add_test(NAME app.small_run_outputs
          COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_outputs.py ${DEMFEM_EXE}
                  ${CMAKE_CURRENT_SOURCE_DIR}/small_staggered.json ${CMAKE_CURRENT_BINARY_DIR}/run)
+add_test(NAME app.static_ml_choice
+         COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_ml_choice.py ${DEMFEM_EXE}
+                 ${CMAKE_CURRENT_BINARY_DIR}/ml_choice)
+set_tests_properties(app.static_ml_choice PROPERTIES
+                     ENVIRONMENT "DEMFEM_BUILT_WITH=${DEMFEM_BUILT_WITH}")
 set_tests_properties(app.bad_input_corpus app.small_run_outputs PROPERTIES TIMEOUT 300)
 if(TARGET demfem_fem)
   add_test(NAME app.compare_stage

@@ -233,3 +233,71 @@ TEST(StaticMultigrid, RefusesASingularNetworkLikeTheFactor) {
   o.spring_solver = SpringSolverKind::multigrid;
   EXPECT_THROW(run_ucs_static(m, o), std::invalid_argument);
 }
+
+// Trilinos ML (dem/ml_solver.h) on the same springs: the direct factor's answer, a bounded CG
+// count; refused cleanly in a build without Trilinos.
+TEST(SpringMl, SolvesTheLatticeSpringsLikeTheDirectFactor) {
+  const int n = 12;
+  std::vector<int> component;
+  const Eigen::SparseMatrix<double> K = lattice_springs(n, component);
+  // lattice_springs numbers component-major; ML reads 3 × node + component.
+  std::vector<long> node_dof(K.rows());
+  for (long d = 0; d < K.rows(); ++d) node_dof[d] = 3 * (d % (n * n * n)) + d / (n * n * n);
+  if (!MlSpringSolver::available()) {
+    EXPECT_THROW(MlSpringSolver(K, node_dof, n * n * n), std::invalid_argument);
+    GTEST_SKIP() << "built without Trilinos ML: refusal checked";
+  }
+  MlOptions o;
+  o.coarsest_unknowns = 100;  // a real hierarchy on this small lattice
+  const MlSpringSolver ml(K, node_dof, n * n * n, o);
+  EXPECT_GE(ml.levels(), 2);
+  EXPECT_GT(ml.operator_complexity(), 1.0);
+  EXPECT_LT(ml.operator_complexity(), 3.0);
+  const Eigen::VectorXd b = deterministic_rhs(K.rows());
+  Eigen::VectorXd x;
+  const CgOutcome out = ml.solve(b, x, 1e-12, 200);
+  ASSERT_TRUE(out.converged);
+  EXPECT_LT(out.iterations, 40);  // plain CG needs about 100 here
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower> direct(K);
+  const Eigen::VectorXd exact = direct.solve(b);
+  EXPECT_LT((x - exact).norm() / exact.norm(), 1e-9);
+  const Eigen::SparseMatrix<double> full = K.selfadjointView<Eigen::Lower>();
+  EXPECT_LT((b - full * x).norm() / b.norm(), 1e-12);
+}
+
+TEST(SpringMl, RefusesANumberingThatIsNotOneToOne) {
+  if (!MlSpringSolver::available()) GTEST_SKIP() << "built without Trilinos ML";
+  std::vector<int> component;
+  const Eigen::SparseMatrix<double> K = lattice_springs(4, component);
+  std::vector<long> node_dof(K.rows(), 0);  // every unknown on the same row
+  EXPECT_THROW(MlSpringSolver(K, node_dof, 64), std::invalid_argument);
+}
+
+TEST(StaticMl, EqualsTheDirectSolveOnAStaggeredPacking) {
+  const UcsModel m = improved_model(staggered_packing({{0.08, 0.08, 0.08}}, 0.01, 0.01), 0.2);
+  StaticOptions direct, ml;
+  direct.spring_solver = SpringSolverKind::direct;
+  ml.spring_solver = SpringSolverKind::ml;
+  ml.ml.coarsest_unknowns = 100;
+  if (!MlSpringSolver::available()) {
+    EXPECT_THROW(run_ucs_static(m, ml), std::invalid_argument);
+    GTEST_SKIP() << "built without Trilinos ML: refusal checked";
+  }
+  const StaticResult a = run_ucs_static(m, direct), b = run_ucs_static(m, ml);
+  ASSERT_TRUE(a.converged) << a.failure;
+  ASSERT_TRUE(b.converged) << b.failure;
+  EXPECT_EQ(b.spring_solver, "ml");
+  EXPECT_GE(b.multigrid_levels, 2);
+  EXPECT_LT(double(b.cg_iterations) / double(b.spring_solves), 40.0);
+  MeasureOptions mo;
+  mo.strain = 1e-4;
+  const UcsMeasurements ma = measure_ucs(m, a.state, mo), mb = measure_ucs(m, b.state, mo);
+  EXPECT_NEAR(mb.E_macro / ma.E_macro, 1.0, 1e-8);
+  EXPECT_NEAR(mb.nu_faces / ma.nu_faces, 1.0, 1e-7);
+  double diff = 0, norm = 0;
+  for (std::size_t i = 0; i < a.state.u.size(); ++i) {
+    diff += dot(a.state.u[i] - b.state.u[i], a.state.u[i] - b.state.u[i]);
+    norm += dot(a.state.u[i], a.state.u[i]);
+  }
+  EXPECT_LT(std::sqrt(diff / norm), 1e-8);
+}

@@ -146,3 +146,76 @@ TEST(ShearTerm, BoundedCorrectionNeverExceedsTheTraction) {
   EXPECT_DOUBLE_EQ(h.x, 1.0);
   EXPECT_DOUBLE_EQ(h.y, 1.0);
 }
+
+namespace {
+
+// The spring stiffness assembled the plain way, by triplets summed in bond order then wall-bond
+// order: the reference for the in-place assembly of the static solver.
+Eigen::SparseMatrix<double> triplet_stiffness(const UcsModel& m, const SpringSystem& sys) {
+  std::vector<long> dof(3 * m.spheres(), -1);
+  for (std::size_t d = 0; d < sys.node_dof.size(); ++d) dof[sys.node_dof[d]] = long(d);
+  std::vector<Eigen::Triplet<double>> t;
+  for (std::size_t b = 0; b < m.bonds.size(); ++b) {
+    const int ends[2] = {m.bonds.i[b], m.bonds.j[b]};
+    const Vec3 n = (1.0 / m.bonds.initial_length[b]) * m.offset0[b];
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) {
+        const double k = (m.kn[b] - m.kt[b]) * n[r] * n[c] + (r == c ? m.kt[b] : 0.0);
+        if (k == 0.0) continue;
+        for (int a = 0; a < 2; ++a)
+          for (int e = 0; e < 2; ++e) {
+            const long dr = dof[3 * ends[a] + r], dc = dof[3 * ends[e] + c];
+            if (dr >= 0 && dc >= 0 && dr >= dc) t.emplace_back(dr, dc, a == e ? k : -k);
+          }
+      }
+  }
+  for (const WallBond& w : m.wall_bonds) {
+    const Vec3 n = wall_normal(w.side);
+    const double kt = m.options.platens == Platens::bonded ? w.kt : 0.0;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c <= r; ++c) {
+        const double k = (w.kn - kt) * n[r] * n[c] + (r == c ? kt : 0.0);
+        const long dr = dof[3 * w.sphere + r], dc = dof[3 * w.sphere + c];
+        if (k != 0.0 && dr >= 0 && dc >= 0) t.emplace_back(std::max(dr, dc), std::min(dr, dc), k);
+      }
+  }
+  Eigen::SparseMatrix<double> K(sys.lower.rows(), sys.lower.cols());
+  K.setFromTriplets(t.begin(), t.end());
+  return K;
+}
+
+void expect_bitwise_equal(const Eigen::SparseMatrix<double>& a,
+                          const Eigen::SparseMatrix<double>& b) {
+  ASSERT_EQ(a.rows(), b.rows());
+  ASSERT_EQ(a.nonZeros(), b.nonZeros());
+  for (Eigen::Index c = 0; c <= a.cols(); ++c)
+    ASSERT_EQ(a.outerIndexPtr()[c], b.outerIndexPtr()[c]) << "column " << c;
+  for (Eigen::Index k = 0; k < a.nonZeros(); ++k) {
+    ASSERT_EQ(a.innerIndexPtr()[k], b.innerIndexPtr()[k]) << "entry " << k;
+    ASSERT_EQ(a.valuePtr()[k], b.valuePtr()[k]) << "entry " << k;  // to the bit
+  }
+}
+
+}  // namespace
+
+TEST(StaticSolver, StiffnessIsTheTripletAssemblyToTheBit) {
+  for (Platens platens : {Platens::frictionless, Platens::bonded}) {
+    for (const Packing& p : {staggered_packing({{0.06, 0.06, 0.08}}, 0.01, 0.01),
+                             cartesian_packing({{0.05, 0.05, 0.05}}, 0.01, 0.01)}) {
+      const BondList b = find_bonds(p, 1e-6);
+      ModelOptions o;
+      o.platens = platens;
+      o.platen_contact = PlatenContact::cells;  // wall bonds on the cells that reach a platen
+      WallAreas walls(p.position.size());
+      for (std::size_t i = 0; i < walls.size(); ++i)
+        walls[i] = {0, 0, 0, 0, p.position[i].z < 0.012 ? 1e-4 : 0.0, 0};
+      const UcsModel m =
+          make_ucs_model(p, b, bond_areas(p, b, AreaOptions{}), Material{1e9, 0.2, 2500}, o, walls);
+      const SpringSystem sys = spring_system(m, 1e-4);
+      expect_bitwise_equal(sys.lower, triplet_stiffness(m, sys));
+      if (platens == Platens::bonded) {
+        EXPECT_FALSE(m.wall_bonds.empty());
+      }
+    }
+  }
+}

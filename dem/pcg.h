@@ -1,0 +1,76 @@
+// Preconditioned conjugate gradients, shared by the spring solvers (dem/multigrid.h,
+// dem/ml_solver.h) so that they differ in the preconditioner only.
+#pragma once
+
+#include <Eigen/Core>
+#include <cmath>
+
+namespace demfem::dem {
+
+struct CgOutcome {
+  int iterations = 0;
+  double residual = 0;  // ||b - K x|| / ||b||, the true residual at exit
+  bool converged = false;
+  bool breakdown = false;  // K or the preconditioner found not positive definite
+};
+
+// From the initial guess in x, to ||b - K x|| <= tolerance ||b||. `multiply(p, q)`: q = K p;
+// `precondition(r, z)`: z = M r, M symmetric positive definite.
+template <class Multiply, class Precondition>
+CgOutcome preconditioned_cg(const Multiply& multiply, const Precondition& precondition,
+                            const Eigen::VectorXd& b, Eigen::VectorXd& x, double tolerance,
+                            int max_iterations) {
+  using Vector = Eigen::VectorXd;
+  CgOutcome out;
+  const double bnorm = b.norm();
+  if (x.size() != b.size()) x.setZero(b.size());
+  if (bnorm == 0) {
+    x.setZero();
+    out.converged = true;
+    return out;
+  }
+  Vector r(b.size()), z(b.size()), p, q(b.size());
+  multiply(x, q);
+  r = b - q;
+  out.residual = r.norm() / bnorm;
+  if (out.residual <= tolerance) {
+    out.converged = true;
+    return out;
+  }
+  precondition(r, z);
+  p = z;
+  double rz = r.dot(z);
+  // A breakdown (p·Kp or r·z not positive, or not finite) means K or the preconditioner is not
+  // positive definite: stop at once rather than iterate on it.
+  bool breakdown = !(rz > 0);
+  while (!breakdown && out.iterations < max_iterations) {
+    ++out.iterations;
+    multiply(p, q);
+    const double pq = p.dot(q);
+    if (!(pq > 0) || !std::isfinite(pq)) {
+      breakdown = true;
+      break;
+    }
+    const double alpha = rz / pq;
+    x += alpha * p;
+    r -= alpha * q;
+    out.residual = r.norm() / bnorm;
+    if (out.residual <= tolerance) break;
+    precondition(r, z);
+    const double rz_next = r.dot(z);
+    if (!(rz_next > 0) || !std::isfinite(rz_next)) {
+      breakdown = true;
+      break;
+    }
+    p = z + (rz_next / rz) * p;
+    rz = rz_next;
+  }
+  // The recursively updated residual drifts from the true one near round-off: judge by b − K x.
+  multiply(x, q);
+  out.residual = (b - q).norm() / bnorm;
+  out.breakdown = breakdown;
+  out.converged = !breakdown && std::isfinite(out.residual) && out.residual <= tolerance;
+  return out;
+}
+
+}  // namespace demfem::dem
