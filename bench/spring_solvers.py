@@ -65,12 +65,12 @@ def main():
              "coarsest 2,000 unknowns); `ml`: ML_Epetra::MultiLevelPreconditioner, \"SA\" "
              "defaults, 3 PDE equations (translations as near null space). Memory: the peak RSS "
              "increase of the solver's setup and solves over the model and K.", "",
-             "| side | spheres | unknowns | solver | levels | op. complexity | setup s | solve s | CG iterations | solver MiB | peak MiB |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| side | spheres | unknowns | solver | levels | op. complexity | setup s | solve s | CG iterations | worst residual | solver MiB | peak MiB |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for (side, solver), r in sorted(rows.items()):
         lines.append(f"| {side} | {r['spheres']} | {r['unknowns']} | {solver} | {r['levels']} | "
                      f"{r['complexity']:.2f} | {r['setup_s']:.3g} | {r['solve_s']:.3g} | "
-                     f"{r['iterations']:.1f} | {r['hwm_mib'] - r['rss_model_mib']:.0f} | "
+                     f"{r['iterations']:.1f} | {r['residual']:.2g} | {r['hwm_mib'] - r['rss_model_mib']:.0f} | "
                      f"{r['hwm_mib']:.0f} |")
     lines += ["", "Fitted exponents (∝ N^p over the sizes, least squares in log-log):", ""]
     for solver in ("amg", "ml"):

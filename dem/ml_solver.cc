@@ -68,9 +68,8 @@ bool MlSpringSolver::available() {
   return true;
 }
 
-MlSpringSolver::MlSpringSolver(const Eigen::SparseMatrix<double>& lower,
-                               const std::vector<long>& node_dof, long spheres,
-                               const MlOptions& options)
+MlSpringSolver::MlSpringSolver(Eigen::SparseMatrix<double> lower, const std::vector<long>& node_dof,
+                               long spheres, const MlOptions& options)
     : impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
   const long n = 3 * spheres;
@@ -87,7 +86,7 @@ MlSpringSolver::MlSpringSolver(const Eigen::SparseMatrix<double>& lower,
   // Global row ids, so that the map could be split across ranks: this rank owns them all.
   m.rows = std::make_unique<Epetra_Map>(int(n), int(n), 0, *m.comm);
   // Full row d of K: row d of the lower triangle (columns <= d) and column d of it (rows > d).
-  const Eigen::SparseMatrix<double, Eigen::RowMajor> lower_rows = lower;
+  Eigen::SparseMatrix<double, Eigen::RowMajor> lower_rows = lower;
   std::vector<int> lengths(std::size_t(n), 1);  // a support: one diagonal entry
   for (Eigen::Index d = 0; d < lower.rows(); ++d)
     lengths[std::size_t(node_dof[d])] =
@@ -121,6 +120,8 @@ MlSpringSolver::MlSpringSolver(const Eigen::SparseMatrix<double>& lower,
         0)
       throw std::runtime_error("ml: Epetra refused a row of the spring matrix");
   }
+  lower = Eigen::SparseMatrix<double>();  // the Epetra matrix replaces both
+  lower_rows = Eigen::SparseMatrix<double, Eigen::RowMajor>();
   m.matrix->FillComplete();
   m.matrix->OptimizeStorage();
 
@@ -174,7 +175,7 @@ bool MlSpringSolver::available() {
   return false;
 }
 
-MlSpringSolver::MlSpringSolver(const Eigen::SparseMatrix<double>&, const std::vector<long>&, long,
+MlSpringSolver::MlSpringSolver(Eigen::SparseMatrix<double>, const std::vector<long>&, long,
                                const MlOptions&) {
   throw std::invalid_argument(
       "the spring solver \"ml\" needs Trilinos ML, which this build was configured without");

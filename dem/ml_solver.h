@@ -31,8 +31,8 @@ class MlSpringSolver {
 
   // `lower`: the lower triangle of K on the free unknowns; `node_dof[d]` = 3 × sphere +
   // component of free unknown d; `spheres`: the sphere count (3 × spheres rows in ML's matrix).
-  MlSpringSolver(const Eigen::SparseMatrix<double>& lower, const std::vector<long>& node_dof,
-                 long spheres, const MlOptions& options = {});
+  MlSpringSolver(Eigen::SparseMatrix<double> lower, const std::vector<long>& node_dof, long spheres,
+                 const MlOptions& options = {});
   ~MlSpringSolver();
   MlSpringSolver(const MlSpringSolver&) = delete;
   MlSpringSolver& operator=(const MlSpringSolver&) = delete;

@@ -63,6 +63,48 @@ Aggregation aggregate(const RowMatrix& filtered) {
   return g;
 }
 
+// C = A B by Gustavson's row-by-row product into storage of the exact size (a symbolic pass
+// counts first): Eigen's product of row-major matrices holds three copies of C (unsorted, its
+// transpose, the result), which at 10^6 spheres was the solver's peak memory. Each entry sums
+// its terms in the same order (increasing k along A's row) and keeps the same structural
+// entries, so the hierarchy is Eigen's to the bit.
+RowMatrix sparse_product(const RowMatrix& A, const RowMatrix& B) {
+  const Eigen::Index n = A.rows(), m = B.cols();
+  std::vector<Eigen::Index> mark(std::size_t(m), -1);
+  Eigen::Index entries = 0;
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (RowMatrix::InnerIterator a(A, i); a; ++a)
+      for (RowMatrix::InnerIterator b(B, a.col()); b; ++b)
+        if (mark[std::size_t(b.col())] != i) {
+          mark[std::size_t(b.col())] = i;
+          ++entries;
+        }
+  RowMatrix C(n, m);
+  C.reserve(entries);
+  std::fill(mark.begin(), mark.end(), -1);
+  std::vector<double> row_sum(static_cast<std::size_t>(m));
+  std::vector<int> columns;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    columns.clear();
+    for (RowMatrix::InnerIterator a(A, i); a; ++a)
+      for (RowMatrix::InnerIterator b(B, a.col()); b; ++b) {
+        const std::size_t j = std::size_t(b.col());
+        if (mark[j] != i) {
+          mark[j] = i;
+          row_sum[j] = b.value() * a.value();
+          columns.push_back(int(j));
+        } else {
+          row_sum[j] += b.value() * a.value();
+        }
+      }
+    std::sort(columns.begin(), columns.end());
+    C.startVec(i);
+    for (int j : columns) C.insertBack(i, j) = row_sum[std::size_t(j)];
+  }
+  C.finalize();
+  return C;
+}
+
 // (G + G^T) / 2 with the zeros dropped: the Galerkin product is symmetric to round-off only, and
 // the coarsest factor reads one triangle, the smoother both. In place when the pattern is
 // symmetric (it is, for P^T A P of a symmetric A): no transposed copy and no sum beside G.
@@ -157,7 +199,13 @@ MultigridSolver::MultigridSolver(Eigen::SparseMatrix<double> lower,
     bool coarsening = true;
     do {
       RowMatrix AF(n, n);
-      AF.reserve(l.A.nonZeros());
+      {
+        Eigen::Index entries = 0;  // reserve exactly: A_F is a third of A on diagonal bonds
+        for (Eigen::Index i = 0; i < n; ++i)
+          for (RowMatrix::InnerIterator it(l.A, i); it; ++it)
+            entries += it.col() == i || strong_entry(i, it.col(), it.value());
+        AF.reserve(entries);
+      }
       for (Eigen::Index i = 0; i < n; ++i) {
         double lumped = 0;
         for (RowMatrix::InnerIterator it(l.A, i); it; ++it) {
@@ -233,8 +281,8 @@ MultigridSolver::MultigridSolver(Eigen::SparseMatrix<double> lower,
       // same order) and A P freed as soon as it is used.
       RowMatrix galerkin;
       {
-        const RowMatrix AP = l.A * l.P;
-        galerkin = RowMatrix(l.P.transpose()) * AP;
+        const RowMatrix AP = sparse_product(l.A, l.P);
+        galerkin = sparse_product(RowMatrix(l.P.transpose()), AP);
       }
       A = symmetric_part(std::move(galerkin));
     }

@@ -348,14 +348,16 @@ struct SpringSolveError : std::runtime_error {
 // K u = f on the free DOFs, by the factor or by CG preconditioned by either multigrid.
 class SpringSolver {
  public:
-  SpringSolver(const Eigen::SparseMatrix<double>& K, const LinearNetwork& net, long spheres,
+  // K is handed over: the multigrids free it once their own copy is built.
+  SpringSolver(Eigen::SparseMatrix<double> K, const LinearNetwork& net, long spheres,
                SpringSolverKind kind, const StaticOptions& options) {
     if (kind == SpringSolverKind::multigrid) {
-      multigrid_ = std::make_unique<MultigridSolver>(K, net.components(), options.multigrid);
+      multigrid_ =
+          std::make_unique<MultigridSolver>(std::move(K), net.components(), options.multigrid);
       return;
     }
     if (kind == SpringSolverKind::ml) {
-      ml_ = std::make_unique<MlSpringSolver>(K, net.node_dofs(), spheres, options.ml);
+      ml_ = std::make_unique<MlSpringSolver>(std::move(K), net.node_dofs(), spheres, options.ml);
       return;
     }
     factor_ = std::make_unique<SpringFactor>();
@@ -604,9 +606,10 @@ StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options)
   {
     // K itself is not needed once the solver holds its own copy (the hierarchy's first level,
     // the Epetra matrix, the factor): free it before GMRES allocates its vectors.
-    const Eigen::SparseMatrix<double> K = net.stiffness();
+    Eigen::SparseMatrix<double> K = net.stiffness();
     r.matrix_nonzeros = K.nonZeros();
-    built = std::make_unique<const SpringSolver>(K, net, long(model.spheres()), kind, options);
+    built = std::make_unique<const SpringSolver>(std::move(K), net, long(model.spheres()), kind,
+                                                 options);
   }
   const SpringSolver& springs = *built;
   r.factor_seconds = seconds_since(start);

@@ -41,7 +41,7 @@ double status_mib(const char* field) {
 // bench/scaling.py's scene: a staggered cube of `side` spheres a edge, d = 2 cm, α areas.
 UcsModel staggered_cube(int side) {
   const double L = 0.02 * (side - 1);
-  Packing p = staggered_packing(Box{{L, L, L}}, 0.02, 0.0);
+  Packing p = staggered_packing(Box{{L, L, L}}, 0.02, 0.02);
   BondList b = find_bonds(p, 1e-6);
   std::vector<double> areas = bond_areas(p, b, AreaOptions{});
   return make_ucs_model(std::move(p), std::move(b), std::move(areas), Material{1e9, 0.2, 2500},
@@ -76,14 +76,19 @@ int main(int argc, char** argv) {
   const UcsModel model = staggered_cube(side);
   std::unique_ptr<SpringSystem> sys = std::make_unique<SpringSystem>(spring_system(model, 1e-4));
   const long n = sys->lower.rows(), nonzeros = sys->lower.nonZeros();
+  if (solver == "ml") {  // MPI's start (the app has it running already) is not the setup's
+    Eigen::SparseMatrix<double> one(3, 3);
+    one.setIdentity();
+    MlSpringSolver(one, {0, 1, 2}, 1);
+  }
   const double rss_before = status_mib("VmRSS:"), hwm_before = status_mib("VmHWM:");
   const auto setup_start = Clock::now();
   std::unique_ptr<MultigridSolver> amg;
   std::unique_ptr<MlSpringSolver> ml;
   if (solver == "amg")
-    amg = std::make_unique<MultigridSolver>(sys->lower, sys->component);
+    amg = std::make_unique<MultigridSolver>(std::move(sys->lower), sys->component);
   else
-    ml = std::make_unique<MlSpringSolver>(sys->lower, sys->node_dof, sys->spheres);
+    ml = std::make_unique<MlSpringSolver>(std::move(sys->lower), sys->node_dof, sys->spheres);
   const double setup = seconds_since(setup_start);
   const double rss_setup = status_mib("VmRSS:");
   // A smooth load and a rough one: the platen-like and the residual-like right-hand sides.
@@ -111,5 +116,5 @@ int main(int argc, char** argv) {
       amg ? amg->operator_complexity() : ml->operator_complexity(), setup, solve / solves,
       double(iterations) / solves, converged ? "true" : "false", worst, checksum, rss_before,
       hwm_before, rss_setup, status_mib("VmHWM:"));
-  return converged ? 0 : 1;
+  return 0;  // a solve short of the tolerance is reported ("converged", "residual"), not fatal
 }
