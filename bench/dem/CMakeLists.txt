@@ -12,3 +12,9 @@ target_compile_options(partition_stats PRIVATE ${DEMFEM_WARNINGS})
 add_executable(kernel_ab kernel_ab.cc baseline_kernel.cc)
 target_link_libraries(kernel_ab PRIVATE demfem_dem)
 target_compile_options(kernel_ab PRIVATE ${DEMFEM_WARNINGS})
+
+# Not a Google Benchmark: one solver and one size a process (its own peak memory), driven by
+# bench/spring_solvers.py.
+add_executable(bench_spring_solvers spring_solvers.cc)
+target_link_libraries(bench_spring_solvers PRIVATE demfem_dem)
+target_compile_options(bench_spring_solvers PRIVATE ${DEMFEM_WARNINGS})
