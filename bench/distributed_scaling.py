@@ -34,6 +34,7 @@ END = "<!-- end distributed -->"
 # Assumed for the cluster projection (not measured here): an InfiniBand-class network.
 LATENCY_S = 2e-6         # per message
 LINK_BYTES_PER_S = 10e9  # per rank
+BYTES_PER_BOND_STEP = 230  # memory traffic of one improved-law bond-step (docs/dem.md)
 CHECK_INTERVAL = 20      # steps between the checks' allreduce (dem::ExplicitOptions)
 BYTES_PER_SPHERE_STATE = 200 + 350 * 6.65  # the explicit model + state, a sphere (cost estimate)
 
@@ -109,8 +110,8 @@ def main():
         d1, d2 = last[1], last[2]
         row = {"side": side, "spheres": d1["spheres"], "bonds": d1["bonds"],
                "step_s_1": statistics.median(t[1]), "step_s_2": statistics.median(t[2]),
-               "step_s_1_range": f"{min(t[1]):.3g}-{max(t[1]):.3g}",
-               "step_s_2_range": f"{min(t[2]):.3g}-{max(t[2]):.3g}",
+               "step_ms_1_range": f"{min(t[1]) * 1e3:.3g}-{max(t[1]) * 1e3:.3g}",
+               "step_ms_2_range": f"{min(t[2]) * 1e3:.3g}-{max(t[2]) * 1e3:.3g}",
                "ghosts_2": d2["ranks_ghost_spheres"], "owned_2": d2["ranks_owned_spheres"],
                "bonds_2": d2["ranks_bonds"],
                "exchange_s_per_step_2": d2["exchange_seconds"] / d2["steps"],
@@ -194,7 +195,6 @@ def main():
         w.writeheader()
         w.writerows(strong)
 
-    bytes_per_bond_step = triad / rate  # if the kernel were at the triad's bandwidth
     lines = [BEGIN, "", "## Distributed explicit DEM: measured on 1-2 ranks, modelled to 1024",
              "", f"Written by `bench/distributed_scaling.py` (load average {load:.1f} when it "
              f"started; this machine has 2 cores, other work was running, so the times drift; "
@@ -207,16 +207,18 @@ def main():
              "|---|---|---|---|---|---|---|---|---|"]
     for r, predicted in checks:
         lines.append(f"| {r['spheres']:,} | {r['bonds']:,} | {r['step_s_1'] * 1e3:.2f} "
-                     f"({r['step_s_1_range']}) | {r['step_s_2'] * 1e3:.2f} ({r['step_s_2_range']})"
+                     f"({r['step_ms_1_range']}) | {r['step_s_2'] * 1e3:.2f} ({r['step_ms_2_range']})"
                      f" | {r['speedup_2']:.2f} | {max(r['ghosts_2']):,} | "
                      f"{r['exchange_s_per_step_2'] * 1e3:.3f} | "
                      f"{r['exchange_bytes_per_step_2']:,.0f} | {predicted * 1e3:.2f} |")
     lines += ["", f"Whole steps run at {step_rate / 1e6:.1f} M bond-steps/s on one core (the "
               f"largest cube); the bond kernel alone (`bench_dem`, BM_BondKernel/1, 1 thread) at "
               f"{rate / 1e6:.1f} M. The STREAM triad moves {triad / 1e9:.1f} GB/s on one thread: "
-              f"the kernel at {rate / 1e6:.1f} M bond-steps/s and the 330-520 bytes a bond-step "
-              f"counted in docs/dem.md uses {rate * 330 / triad:.0%}-{rate * 520 / triad:.0%} of "
-              f"it (the bandwidth fraction).", "",
+              f"the kernel at {rate / 1e6:.1f} M bond-steps/s and the {BYTES_PER_BOND_STEP} bytes "
+              f"a bond-step counted in docs/dem.md (\"Parallel forces\") moves "
+              f"{rate * BYTES_PER_BOND_STEP / 1e9:.1f} GB/s, {rate * BYTES_PER_BOND_STEP / triad:.0%}"
+              " of it (the bandwidth fraction): the kernel is bound by its arithmetic, not by "
+              "memory.", "",
               "### The partition (Morton curve, `build/bench/dem/partition_stats`)", "",
               "| spheres | P | spheres/rank | ghosts/rank (max) | ghosts/owned | neighbour parts "
               "(max) |", "|---|---|---|---|---|---|"]

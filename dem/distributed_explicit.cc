@@ -5,6 +5,7 @@
 #include <Epetra_MpiComm.h>
 #include <Epetra_MultiVector.h>
 
+#include <algorithm>
 #include <chrono>
 #include <memory>
 #include <numeric>
@@ -68,11 +69,18 @@ class Exchange {
       : comm_(comm), whole_(whole), part_(part) {
     const std::vector<int>& gs = part.global_sphere;
     owned_map_ = std::make_unique<Epetra_Map>(-1, int(part.owned), gs.data(), 0, comm_);
-    local_map_ = std::make_unique<Epetra_Map>(-1, int(gs.size()), gs.data(), 0, comm_);
-    ghost_import_ = std::make_unique<Epetra_Import>(*local_map_, *owned_map_);
+    // The ghosts alone: the import then moves only what other ranks own (no local copies), and
+    // only the owned spheres it exports are packed each step.
+    ghost_map_ = std::make_unique<Epetra_Map>(-1, int(gs.size() - part.owned),
+                                              gs.data() + part.owned, 0, comm_);
+    ghost_import_ = std::make_unique<Epetra_Import>(*ghost_map_, *owned_map_);
+    const int* exported = ghost_import_->ExportLIDs();
+    exported_.assign(exported, exported + ghost_import_->NumExportIDs());
+    std::sort(exported_.begin(), exported_.end());
+    exported_.erase(std::unique(exported_.begin(), exported_.end()), exported_.end());
     ghost_cols_.rotations = whole.options.law.rotations;
     ghost_source_ = std::make_unique<Epetra_MultiVector>(*owned_map_, ghost_cols_.count());
-    ghost_target_ = std::make_unique<Epetra_MultiVector>(*local_map_, ghost_cols_.count());
+    ghost_target_ = std::make_unique<Epetra_MultiVector>(*ghost_map_, ghost_cols_.count());
     for (std::size_t b = 0; b < part.global_bond.size(); ++b)
       if (part.owned_bond[b]) owned_bonds_.push_back(part.global_bond[b]);
     for (std::size_t k = 0; k < part.global_wall_bond.size(); ++k)
@@ -83,11 +91,10 @@ class Exchange {
   // The ghosts' values from their owners (Insert: a copy, bit for bit).
   void ghosts(DemState& s) {
     const auto start = std::chrono::steady_clock::now();
-    for (std::size_t k = 0; k < part_.owned; ++k)
-      pack_sphere(*ghost_source_, ghost_cols_, int(k), s, k);
+    for (const int k : exported_) pack_sphere(*ghost_source_, ghost_cols_, k, s, std::size_t(k));
     ghost_target_->Import(*ghost_source_, *ghost_import_, Insert);
     for (std::size_t k = part_.owned; k < part_.global_sphere.size(); ++k)
-      unpack_sphere(*ghost_target_, ghost_cols_, int(k), s, k);
+      unpack_sphere(*ghost_target_, ghost_cols_, int(k - part_.owned), s, k);
     seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   }
 
@@ -168,7 +175,8 @@ class Exchange {
   Epetra_MpiComm comm_;
   const UcsModel& whole_;
   const ModelPart& part_;
-  std::unique_ptr<Epetra_Map> owned_map_, local_map_;
+  std::unique_ptr<Epetra_Map> owned_map_, ghost_map_;
+  std::vector<int> exported_;  // owned spheres that some other rank holds as a ghost
   std::unique_ptr<Epetra_Import> ghost_import_;
   SphereColumns ghost_cols_;
   std::unique_ptr<Epetra_MultiVector> ghost_source_, ghost_target_;

@@ -127,13 +127,17 @@ if ok:
           f"{a['E_macro']} vs {b['E_macro']}")
 
 # Interrupted on 2 ranks, resumed on 2 ranks: the serial answer, the serial file.
-long_scene = scene("staggered_long", staggered, {"tolerance": 1e-9}, size=0.4)
+long_scene = scene("staggered_long", staggered, {"tolerance": 1e-10}, size=0.5)
 p1, out1 = run(long_scene, 1, "serial")
 out2 = os.path.join(work, "staggered_long_np2")
 cmd = [mpirun, "--allow-run-as-root", "--oversubscribe", "-np", "2", exe, "run", long_scene,
        "--out", out2]
-proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-time.sleep(5.0)
+# Checkpoints every 100 steps: the first one says the DEM loop is running; then SIGINT.
+proc = subprocess.Popen(cmd + ["--checkpoint-every", "100"], stdout=subprocess.PIPE,
+                        stderr=subprocess.PIPE, text=True)
+deadline = time.time() + 120
+while not os.path.exists(out2 + ".checkpoint.h5") and proc.poll() is None and time.time() < deadline:
+    time.sleep(0.05)
 proc.send_signal(signal.SIGINT)
 _, err = proc.communicate(timeout=120)
 # mpirun forwards the signal to the ranks and sets its own exit status (1 for OpenMPI 4.1).
