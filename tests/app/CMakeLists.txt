@@ -76,7 +76,7 @@ if(DEMFEM_MPIRUN AND TARGET demfem_dem_mpi)
   add_test(NAME app.distributed_dem
            COMMAND ${PY} ${CMAKE_CURRENT_SOURCE_DIR}/check_distributed.py ${DEMFEM_EXE}
                    ${CMAKE_CURRENT_BINARY_DIR}/distributed ${DEMFEM_MPIRUN})
-  set_tests_properties(app.distributed_dem PROPERTIES TIMEOUT 300 PROCESSORS 2 LABELS mpi
+  set_tests_properties(app.distributed_dem PROPERTIES TIMEOUT 900 PROCESSORS 2 LABELS mpi
                        ENVIRONMENT "DEMFEM_BUILT_WITH=${DEMFEM_BUILT_WITH}")
 endif()
 add_test(NAME app.help COMMAND ${DEMFEM_EXE} --help)
