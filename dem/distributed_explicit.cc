@@ -222,6 +222,8 @@ ExplicitResult run_ucs_explicit_distributed(const UcsModel& whole, const Explici
   if (checkpoints.save)
     hooks.save = [&](const DemState& local, long step) {
       checkpoints.save(exchange.gather(local), step);
+      // No rank goes on (or ends the job on a signal) before the checkpoint is written.
+      MPI_Barrier(comm);
     };
   ExplicitResult r = run_ucs_explicit(part.model, options, progress, hooks, &run);
   r.state = exchange.gather(r.state);

@@ -132,15 +132,31 @@ p1, out1 = run(long_scene, 1, "serial")
 out2 = os.path.join(work, "staggered_long_np2")
 cmd = [mpirun, "--allow-run-as-root", "--oversubscribe", "-np", "2", exe, "run", long_scene,
        "--out", out2]
-# Checkpoints every 100 steps: the first one says the DEM loop is running; then SIGINT.
+# Checkpoints every 100 steps: the first one says the DEM loop is running. Then SIGINT to every
+# rank, as a batch scheduler signals its tasks (mpirun itself kills its ranks within a second of
+# its own SIGINT, which can be shorter than a checkpoint takes).
 proc = subprocess.Popen(cmd + ["--checkpoint-every", "100"], stdout=subprocess.PIPE,
                         stderr=subprocess.PIPE, text=True)
 deadline = time.time() + 120
 while not os.path.exists(out2 + ".checkpoint.h5") and proc.poll() is None and time.time() < deadline:
     time.sleep(0.05)
-proc.send_signal(signal.SIGINT)
-_, err = proc.communicate(timeout=120)
-# mpirun forwards the signal to the ranks and sets its own exit status (1 for OpenMPI 4.1).
+
+
+def ranks_of(parent):
+    children = []
+    for pid in os.listdir("/proc"):
+        try:
+            stat = open(f"/proc/{pid}/stat").read()
+        except (OSError, ValueError):
+            continue
+        if pid.isdigit() and int(stat.rsplit(")", 1)[1].split()[1]) == parent:
+            children.append(int(pid))
+    return children
+
+
+for pid in ranks_of(proc.pid):
+    os.kill(pid, signal.SIGINT)
+_, err = proc.communicate(timeout=300)
 interrupted = (proc.returncode != 0 and "interrupted at step" in err
                and os.path.exists(out2 + ".checkpoint.h5") and not os.path.exists(out2))
 check("2 ranks: SIGINT stops the run with a checkpoint and no output", interrupted,
