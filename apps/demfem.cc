@@ -138,16 +138,30 @@ class StagedOutput {
   }
 
  private:
+  static bool holds_only_marker_temporaries(const fs::path& dir) {
+    std::error_code ec;
+    const std::string temporary = std::string(output_marker_name) + ".tmp.";
+    bool any = false;
+    for (const auto& f : fs::directory_iterator(dir, ec)) {
+      if (f.path().filename().string().rfind(temporary, 0) != 0 ||
+          !fs::is_regular_file(fs::symlink_status(f.path(), ec)))
+        return false;
+      any = true;
+    }
+    return any && !ec;
+  }
   static void remove_stale(const fs::path& parent, const std::string& prefix) {
     std::error_code ec;
     for (const auto& e : fs::directory_iterator(parent, ec)) {
       const std::string name = e.path().filename().string();
       if (name.rfind(prefix, 0) != 0) continue;
       const long pid = std::atol(name.c_str() + prefix.size());
-      // Only a folder of ours (the marker, or still empty) is removed.
+      // Only a folder of ours (the marker, or still empty, or killed while the marker was
+      // being written: nothing but the marker's temporary) is removed.
       if (pid > 0 && ::kill(pid_t(pid), 0) != 0 && errno == ESRCH &&
           fs::is_directory(fs::symlink_status(e.path(), ec)) &&
-          (fs::is_empty(e.path(), ec) || has_output_marker(e.path().string())))
+          (fs::is_empty(e.path(), ec) || has_output_marker(e.path().string()) ||
+           holds_only_marker_temporaries(e.path())))
         fs::remove_all(e.path(), ec);
     }
   }
