@@ -194,29 +194,11 @@ ModelPart model_part(const UcsModel& whole, const std::vector<int>& owner, int r
   m.dashpot_bending = pick(whole.dashpot_bending, gb);
   m.dashpot_torsion = pick(whole.dashpot_torsion, gb);
 
-  // Each local sphere's bonds in local (= global) bond order, as make_ucs_model lists them.
-  const std::size_t nl = gs.size(), nbl = gb.size();
-  m.coordination = dem::coordination(m.bonds, nl);
-  m.sphere_bond_offset.assign(nl + 1, 0);
-  for (std::size_t s = 0; s < nl; ++s)
-    m.sphere_bond_offset[s + 1] = m.sphere_bond_offset[s] + m.coordination[s];
-  m.sphere_bonds.resize(2 * nbl);
-  m.sphere_bond_ends.resize(2 * nbl);
-  std::vector<int> next(m.sphere_bond_offset.begin(), m.sphere_bond_offset.end() - 1);
-  for (std::size_t b = 0; b < nbl; ++b) {
-    const int ki = next[std::size_t(m.bonds.i[b])]++, kj = next[std::size_t(m.bonds.j[b])]++;
-    m.sphere_bonds[std::size_t(ki)] = int(b);
-    m.sphere_bonds[std::size_t(kj)] = ~int(b);
-    m.sphere_bond_ends[std::size_t(ki)] = {int(b), 1.0f, m.branch_i[b]};
-    m.sphere_bond_ends[std::size_t(kj)] = {int(b), -1.0f, m.branch_j[b]};
-  }
-  m.bond_records.resize(nbl);
-  for (std::size_t b = 0; b < nbl; ++b)
-    m.bond_records[b] = {m.bonds.i[b], m.bonds.j[b], m.offset0[b], m.bonds.initial_length[b],
-                         m.area[b],    m.kn[b],      m.kt[b]};
-  // A part's bonds to its ghosts do not keep i < j, so the kernel takes its plain two passes
+  // Each local sphere's bonds in local (= global) bond order, as make_ucs_model lists them. A
+  // part's bonds to its ghosts do not keep i < j, so the kernel takes its plain two passes
   // (kernel_schedule returns no schedule), with the same bits.
-  m.schedule = kernel_schedule(m.bonds, nl);
+  index_sphere_bonds(m);
+  const std::size_t nl = gs.size();
   // An owned or complete sphere must have every bond it has in the whole model.
   for (std::size_t s = 0; s < nl; ++s) {
     const std::size_t g = std::size_t(gs[s]);

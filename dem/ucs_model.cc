@@ -178,6 +178,29 @@ Vec3 wall_bond_force(const WallBond& w, const UcsModel& model, Vec3 u, double pl
   return f;
 }
 
+void index_sphere_bonds(UcsModel& m) {
+  const std::size_t ns = m.spheres(), nb = m.bonds.size();
+  m.coordination = coordination(m.bonds, ns);
+  m.sphere_bond_offset.assign(ns + 1, 0);
+  for (std::size_t s = 0; s < ns; ++s)
+    m.sphere_bond_offset[s + 1] = m.sphere_bond_offset[s] + m.coordination[s];
+  m.sphere_bonds.resize(2 * nb);
+  m.sphere_bond_ends.resize(2 * nb);
+  std::vector<int> next(m.sphere_bond_offset.begin(), m.sphere_bond_offset.end() - 1);
+  for (std::size_t b = 0; b < nb; ++b) {
+    const int ki = next[std::size_t(m.bonds.i[b])]++, kj = next[std::size_t(m.bonds.j[b])]++;
+    m.sphere_bonds[std::size_t(ki)] = int(b);
+    m.sphere_bonds[std::size_t(kj)] = ~int(b);
+    m.sphere_bond_ends[std::size_t(ki)] = {int(b), 1.0f, m.branch_i[b]};
+    m.sphere_bond_ends[std::size_t(kj)] = {int(b), -1.0f, m.branch_j[b]};
+  }
+  m.bond_records.resize(nb);
+  for (std::size_t b = 0; b < nb; ++b)
+    m.bond_records[b] = {m.bonds.i[b], m.bonds.j[b], m.offset0[b], m.bonds.initial_length[b],
+                         m.area[b],    m.kn[b],      m.kt[b]};
+  m.schedule = kernel_schedule(m.bonds, ns);
+}
+
 UcsModel make_ucs_model(Packing packing, BondList bonds, std::vector<double> areas,
                         const Material& material, const ModelOptions& options,
                         const WallAreas& wall_areas) {
@@ -260,30 +283,10 @@ UcsModel make_ucs_model(Packing packing, BondList bonds, std::vector<double> are
     m.inertia[s] = 0.4 * m.mass[s] * R * R;
   }
   m.skin = skin_spheres(packing, bonds, options.skin_rule, options.face_tolerance);
-  m.coordination = coordination(bonds, ns);
-  m.sphere_bond_offset.assign(ns + 1, 0);
-  for (std::size_t s = 0; s < ns; ++s)
-    m.sphere_bond_offset[s + 1] = m.sphere_bond_offset[s] + m.coordination[s];
-  m.sphere_bonds.resize(2 * nb);
-  m.sphere_bond_ends.resize(2 * nb);
-  {
-    std::vector<int> next(m.sphere_bond_offset.begin(), m.sphere_bond_offset.end() - 1);
-    for (std::size_t b = 0; b < nb; ++b) {
-      const int ki = next[bonds.i[b]]++, kj = next[bonds.j[b]]++;
-      m.sphere_bonds[ki] = int(b);
-      m.sphere_bonds[kj] = ~int(b);
-      m.sphere_bond_ends[ki] = {int(b), 1.0f, m.branch_i[b]};
-      m.sphere_bond_ends[kj] = {int(b), -1.0f, m.branch_j[b]};
-    }
-  }
-  m.bond_records.resize(nb);
-  for (std::size_t b = 0; b < nb; ++b)
-    m.bond_records[b] = {bonds.i[b], bonds.j[b], m.offset0[b], bonds.initial_length[b],
-                         areas[b],   m.kn[b],    m.kt[b]};
-  m.schedule = kernel_schedule(bonds, ns);
   m.area = std::move(areas);
   m.bonds = std::move(bonds);
   m.packing = std::move(packing);
+  index_sphere_bonds(m);
   if (options.skin_stress == SkinStress::inner_neighbour) choose_stress_donors(m);
   if (options.rotational_spring_factor > 0) add_rotational_springs(m);
   if (options.bond_damping_ratio > 0) add_bond_dashpots(m, options.bond_damping_ratio);

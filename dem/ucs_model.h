@@ -162,6 +162,11 @@ UcsModel make_ucs_model(Packing packing, BondList bonds, std::vector<double> are
                         const Material& material, const ModelOptions& options,
                         const WallAreas& wall_areas = {});
 
+// From the model's bonds and per-bond arrays: coordination, each sphere's bond list
+// (sphere_bond_offset, sphere_bonds, sphere_bond_ends, in bond order), the packed bond records
+// and the kernel's schedule. make_ucs_model calls it; so does a rank's part (dem/partition.h).
+void index_sphere_bonds(UcsModel& model);
+
 // The wall bond's normal: from the centre to the platen of `side` (−1 bottom, +1 top).
 inline Vec3 wall_normal(std::int8_t side) {
   return {0.0, 0.0, double(side)};
