@@ -29,6 +29,7 @@
 #include "dem/io.h"
 #include "dem/measure.h"
 #include "dem/packing_import.h"
+#include "dem/partition.h"
 #include "dem/random_packing.h"
 #include "dem/rattlers.h"
 #include "dem/stability.h"
@@ -638,6 +639,13 @@ std::string solve_static(const RunContext& ctx, const dem::UcsModel& model, dem:
             : s.dem.static_gain == "never" ? dem::GainEstimate::never
                                            : dem::GainEstimate::automatic;
   so.spectrum = int(s.dem.spectrum);
+  // On several ranks ML's spring solves spread over them, each rank owning the rows of its
+  // Morton part; the fixed-point iteration around them runs whole on every rank
+  // (docs/distributed.md).
+  if (ctx.mpi_size > 1 && dem::MlSpringSolver::available()) {
+    so.ml.across_ranks = true;
+    so.ml.sphere_rank = dem::partition_spheres(model, ctx.mpi_size);
+  }
   dem::StaticResult r;
   try {
     r = dem::run_ucs_static(model, so);
@@ -653,6 +661,7 @@ std::string solve_static(const RunContext& ctx, const dem::UcsModel& model, dem:
   j["static_factor_nonzeros"] = r.factor_nonzeros;
   j["static_factor_flops"] = r.factor_flops;
   j["static_spring_solver"] = r.spring_solver;
+  j["ranks"] = r.ranks;
   j["static_multigrid_levels"] = r.multigrid_levels;
   j["static_multigrid_complexity"] = r.multigrid_complexity;
   j["static_spring_solves"] = r.spring_solves;
@@ -730,8 +739,9 @@ void add_step_spectrum(const RunContext& ctx, const dem::UcsModel& model,
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
-// The ranks the DEM itself runs on: all of them for an explicit UCS run built with the
-// distributed solver, otherwise 1 (each rank runs the DEM whole, rank 0 writes).
+// The ranks the explicit DEM runs on: all of them for a UCS run built with the distributed
+// solver, otherwise 1 (each rank runs the DEM whole, rank 0 writes). The static solver says
+// itself whether its spring solves spread over the ranks.
 int dem_ranks(const RunContext& ctx) {
 #ifdef DEMFEM_HAVE_DISTRIBUTED_DEM
   if (ctx.mpi_size > 1 && ctx.scene.dem.solver != "static" && ctx.scene.dem.spectrum == 0)
@@ -884,7 +894,7 @@ void measure_dem(const RunContext& ctx, const dem::UcsModel& model, const dem::D
   j["nu_interior"] = finite_or_null(m.nu_interior);
   j["nu_interior_error"] = finite_or_null(relative_error(m.nu_interior, nu));
   add_measure_rules(model, m, j);
-  if (s.output.fields && dem_ranks(ctx) > 1) {
+  if (s.output.fields && j.value("ranks", 1) > 1) {
     // Every rank holds the gathered state: each writes its block of dem.h5 through MPI-IO.
     const h5::Parallel parallel{MPI_COMM_WORLD, ctx.mpi_rank, ctx.mpi_size};
     dem::write_dem_fields(ctx.out_dir, model, state, m, &parallel);

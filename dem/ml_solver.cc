@@ -7,9 +7,13 @@
 #define OMPI_SKIP_MPICXX 1
 #include <mpi.h>
 
+#include <cmath>
 #include <cstdlib>
+#include <limits>
+#include <string>
 
 #include <Epetra_CrsMatrix.h>
+#include <Epetra_Import.h>
 #include <Epetra_Map.h>
 #include <Epetra_MpiComm.h>
 #include <Epetra_Vector.h>
@@ -25,12 +29,11 @@ namespace demfem::dem {
 
 namespace {
 
-// The communicator of the spring matrix. ML (built with MPI) takes only an Epetra_MpiComm. Today
-// every rank solves a scene of its own (sweeps), so the matrix lives on one rank:
-// MPI_COMM_SELF; a distributed solve would pass MPI_COMM_WORLD and give each rank a block of the
-// (global) row ids below. The library's own callers (tests, benchmarks) may not have started
-// MPI: start it then, and finish it at exit.
-std::unique_ptr<Epetra_Comm> spring_comm() {
+// The communicator of the spring matrix. ML (built with MPI) takes only an Epetra_MpiComm. A
+// serial solve (a sweep's case, a run on one rank) keeps the matrix on this rank: MPI_COMM_SELF;
+// a distributed one spreads it over MPI_COMM_WORLD. The library's own callers (tests,
+// benchmarks) may not have started MPI: start it then, and finish it at exit.
+std::unique_ptr<Epetra_MpiComm> spring_comm(bool across_ranks) {
   int started = 0;
   MPI_Initialized(&started);
   if (!started) {
@@ -41,26 +44,63 @@ std::unique_ptr<Epetra_Comm> spring_comm() {
       if (!finished) MPI_Finalize();
     });
   }
-  return std::make_unique<Epetra_MpiComm>(MPI_COMM_SELF);
+  return std::make_unique<Epetra_MpiComm>(across_ranks ? MPI_COMM_WORLD : MPI_COMM_SELF);
+}
+
+// The inner product of the CG vectors when each rank holds its share: summed over the ranks, so
+// that every rank sees the same scalars and takes the same steps.
+struct SummedInnerProduct {
+  const Epetra_MpiComm* comm;
+  double dot(const Eigen::VectorXd& a, const Eigen::VectorXd& b) const {
+    double local = a.dot(b), global = 0;
+    comm->SumAll(&local, &global, 1);
+    return global;
+  }
+  double norm(const Eigen::VectorXd& a) const { return std::sqrt(dot(a, a)); }
+};
+
+// The rank owning each sphere's rows: the caller's, or equal runs of sphere index.
+std::vector<int> owner_of_spheres(const MlOptions& options, long spheres, int ranks) {
+  if (!options.sphere_rank.empty()) {
+    if (long(options.sphere_rank.size()) != spheres)
+      throw std::invalid_argument("ml: sphere_rank has " +
+                                  std::to_string(options.sphere_rank.size()) + " entries for " +
+                                  std::to_string(spheres) + " spheres");
+    for (int r : options.sphere_rank)
+      if (r < 0 || r >= ranks)
+        throw std::invalid_argument("ml: sphere_rank names rank " + std::to_string(r) + " of " +
+                                    std::to_string(ranks));
+    return options.sphere_rank;
+  }
+  std::vector<int> owner(static_cast<std::size_t>(spheres));
+  for (long s = 0; s < spheres; ++s) owner[std::size_t(s)] = int((s * ranks) / spheres);
+  return owner;
 }
 
 }  // namespace
 
 struct MlSpringSolver::Impl {
-  std::unique_ptr<Epetra_Comm> comm;
-  std::unique_ptr<Epetra_Map> rows;
+  std::unique_ptr<Epetra_MpiComm> comm;
+  std::unique_ptr<Epetra_Map> rows;  // ML's rows (3 a sphere) this rank owns
   std::unique_ptr<Epetra_CrsMatrix> matrix;
   std::unique_ptr<ML_Epetra::MultiLevelPreconditioner> ml;
-  std::vector<long> node_dof;           // free unknown → ML row
-  mutable Eigen::VectorXd full, image;  // vectors of ML's rows (the supports stay at zero)
+  // This rank's share of the free unknowns (ascending) and the local ML row of each.
+  std::vector<long> owned_free;
+  std::vector<int> owned_row;
+  long free_unknowns = 0;
+  // Several ranks: the whole solution on every rank, imported from the owners.
+  std::unique_ptr<Epetra_Map> all_rows;
+  std::unique_ptr<Epetra_Import> to_all;
+  std::vector<long> node_dof;
+  mutable Eigen::VectorXd full, image;  // this rank's ML rows (the supports stay at zero)
 
-  // Free-unknown vector `v` into ML's rows (zero on the supports).
+  // This rank's share `v` of the free unknowns into its ML rows (zero on the supports).
   void scatter(const Eigen::VectorXd& v) const {
-    for (std::size_t d = 0; d < node_dof.size(); ++d) full(node_dof[d]) = v(Eigen::Index(d));
+    for (std::size_t k = 0; k < owned_row.size(); ++k) full(owned_row[k]) = v(Eigen::Index(k));
   }
   void gather(Eigen::VectorXd& v) const {
-    v.resize(Eigen::Index(node_dof.size()));
-    for (std::size_t d = 0; d < node_dof.size(); ++d) v(Eigen::Index(d)) = image(node_dof[d]);
+    v.resize(Eigen::Index(owned_row.size()));
+    for (std::size_t k = 0; k < owned_row.size(); ++k) v(Eigen::Index(k)) = image(owned_row[k]);
   }
 };
 
@@ -75,34 +115,50 @@ MlSpringSolver::MlSpringSolver(Eigen::SparseMatrix<double> lower, const std::vec
   const long n = 3 * spheres;
   if (lower.rows() != lower.cols() || Eigen::Index(node_dof.size()) != lower.rows())
     throw std::invalid_argument("ml: matrix and unknown numbering disagree in size");
+  if (n > long(std::numeric_limits<int>::max()))
+    throw std::invalid_argument("ml: " + std::to_string(n) + " rows exceed Epetra's int ids");
   m.node_dof = node_dof;
+  m.free_unknowns = long(node_dof.size());
   std::vector<long> free_of(std::size_t(n), -1);  // ML row → free unknown, −1 on a support
   for (std::size_t d = 0; d < node_dof.size(); ++d) {
     if (node_dof[d] < 0 || node_dof[d] >= n || free_of[std::size_t(node_dof[d])] >= 0)
       throw std::invalid_argument("ml: the unknown numbering is not one-to-one");
     free_of[std::size_t(node_dof[d])] = long(d);
   }
-  m.comm = spring_comm();
-  // Global row ids, so that the map could be split across ranks: this rank owns them all.
-  m.rows = std::make_unique<Epetra_Map>(int(n), int(n), 0, *m.comm);
+  m.comm = spring_comm(options.across_ranks);
+  const int rank = m.comm->MyPID(), ranks = m.comm->NumProc();
+  const std::vector<int> owner = owner_of_spheres(options, spheres, ranks);
+  // This rank's rows, ascending: on one rank all of them, the linear map.
+  std::vector<int> my_rows;
+  for (long row = 0; row < n; ++row)
+    if (owner[std::size_t(row / 3)] == rank) my_rows.push_back(int(row));
+  m.rows = std::make_unique<Epetra_Map>(int(n), int(my_rows.size()), my_rows.data(), 0, *m.comm);
   // Full row d of K: row d of the lower triangle (columns <= d) and column d of it (rows > d).
   Eigen::SparseMatrix<double, Eigen::RowMajor> lower_rows = lower;
-  std::vector<int> lengths(std::size_t(n), 1);  // a support: one diagonal entry
-  for (Eigen::Index d = 0; d < lower.rows(); ++d)
-    lengths[std::size_t(node_dof[d])] =
-        int(lower_rows.outerIndexPtr()[d + 1] - lower_rows.outerIndexPtr()[d] +
-            lower.outerIndexPtr()[d + 1] - lower.outerIndexPtr()[d] - 1);
+  std::vector<int> lengths(my_rows.size(), 1);  // a support: one diagonal entry
+  for (std::size_t k = 0; k < my_rows.size(); ++k) {
+    const long d = free_of[std::size_t(my_rows[k])];
+    if (d >= 0)
+      lengths[k] = int(lower_rows.outerIndexPtr()[d + 1] - lower_rows.outerIndexPtr()[d] +
+                       lower.outerIndexPtr()[d + 1] - lower.outerIndexPtr()[d] - 1);
+  }
+  // This rank's free unknowns in ascending order (on one rank: all, in the caller's order).
+  for (std::size_t d = 0; d < node_dof.size(); ++d)
+    if (owner[std::size_t(node_dof[d] / 3)] == rank) {
+      m.owned_free.push_back(long(d));
+      m.owned_row.push_back(m.rows->LID(int(node_dof[d])));
+    }
   m.matrix = std::make_unique<Epetra_CrsMatrix>(Copy, *m.rows, lengths.data(), true);
   // A support's Dirichlet row: the mean diagonal, so that its scale is the network's.
   const double support_diagonal = lower.rows() > 0 ? lower.diagonal().mean() : 1.0;
   std::vector<int> columns;
   std::vector<double> values;
-  for (long row = 0; row < n; ++row) {
+  for (const int row : my_rows) {
     columns.clear();
     values.clear();
     const long d = free_of[std::size_t(row)];
     if (d < 0) {
-      columns.push_back(int(row));
+      columns.push_back(row);
       values.push_back(support_diagonal);
     } else {
       for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(lower_rows, d); it;
@@ -116,14 +172,20 @@ MlSpringSolver::MlSpringSolver(Eigen::SparseMatrix<double> lower, const std::vec
           values.push_back(it.value());
         }
     }
-    if (m.matrix->InsertGlobalValues(int(row), int(columns.size()), values.data(), columns.data()) <
-        0)
+    if (m.matrix->InsertGlobalValues(row, int(columns.size()), values.data(), columns.data()) < 0)
       throw std::runtime_error("ml: Epetra refused a row of the spring matrix");
   }
   lower = Eigen::SparseMatrix<double>();  // the Epetra matrix replaces both
   lower_rows = Eigen::SparseMatrix<double, Eigen::RowMajor>();
   m.matrix->FillComplete();
   m.matrix->OptimizeStorage();
+  if (ranks > 1) {
+    // Every rank holds every row of the whole solution: an importer from the owners.
+    std::vector<int> every_row(static_cast<std::size_t>(n));
+    for (long row = 0; row < n; ++row) every_row[std::size_t(row)] = int(row);
+    m.all_rows = std::make_unique<Epetra_Map>(-1, int(n), every_row.data(), 0, *m.comm);
+    m.to_all = std::make_unique<Epetra_Import>(*m.all_rows, *m.rows);
+  }
 
   Teuchos::ParameterList list;
   ML_Epetra::SetDefaults("SA", list);
@@ -134,8 +196,8 @@ MlSpringSolver::MlSpringSolver(Eigen::SparseMatrix<double> lower, const std::vec
   list.set("smoother: sweeps", options.smoother_sweeps);
   list.set("aggregation: threshold", options.threshold);
   m.ml = std::make_unique<ML_Epetra::MultiLevelPreconditioner>(*m.matrix, list, true);
-  m.full = Eigen::VectorXd::Zero(n);
-  m.image = Eigen::VectorXd::Zero(n);
+  m.full = Eigen::VectorXd::Zero(Eigen::Index(my_rows.size()));
+  m.image = Eigen::VectorXd::Zero(Eigen::Index(my_rows.size()));
 }
 
 MlSpringSolver::~MlSpringSolver() = default;
@@ -154,11 +216,34 @@ CgOutcome MlSpringSolver::solve(const Eigen::VectorXd& b, Eigen::VectorXd& x, do
     m.ml->ApplyInverse(in, out);
     m.gather(z);
   };
-  return preconditioned_cg(multiply, precondition, b, x, tolerance, max_iterations);
+  if (!m.to_all) return preconditioned_cg(multiply, precondition, b, x, tolerance, max_iterations);
+
+  // This rank's share of b and of the initial guess, CG on the shares, the whole x imported.
+  if (x.size() != b.size()) x.setZero(b.size());
+  Eigen::VectorXd my_b(Eigen::Index(m.owned_free.size())), my_x(my_b.size());
+  for (std::size_t k = 0; k < m.owned_free.size(); ++k) {
+    my_b(Eigen::Index(k)) = b(m.owned_free[k]);
+    my_x(Eigen::Index(k)) = x(m.owned_free[k]);
+  }
+  const CgOutcome o = preconditioned_cg(multiply, precondition, my_b, my_x, tolerance,
+                                        max_iterations, SummedInnerProduct{m.comm.get()});
+  m.image.setZero();
+  for (std::size_t k = 0; k < m.owned_row.size(); ++k)
+    m.image(m.owned_row[k]) = my_x(Eigen::Index(k));
+  Epetra_Vector whole(*m.all_rows);
+  if (whole.Import(out, *m.to_all, Insert) != 0)
+    throw std::runtime_error("ml: Epetra could not gather the spring solution");
+  for (std::size_t d = 0; d < m.node_dof.size(); ++d)
+    x(Eigen::Index(d)) = whole[int(m.node_dof[d])];
+  return o;
 }
 
 int MlSpringSolver::levels() const {
   return impl_->ml->GetML()->ML_num_actual_levels;
+}
+
+int MlSpringSolver::ranks() const {
+  return impl_->comm->NumProc();
 }
 
 double MlSpringSolver::operator_complexity() const {
@@ -188,6 +273,9 @@ CgOutcome MlSpringSolver::solve(const Eigen::VectorXd&, Eigen::VectorXd&, double
 }
 int MlSpringSolver::levels() const {
   return 0;
+}
+int MlSpringSolver::ranks() const {
+  return 1;
 }
 double MlSpringSolver::operator_complexity() const {
   return 0;

@@ -22,6 +22,13 @@ struct MlOptions {
   long coarsest_unknowns = 128;  // ML's "coarse: max size" (its SA default), solved by KLU
   int smoother_sweeps = 2;       // ML's "smoother: sweeps" (SA default: symmetric Gauss-Seidel)
   double threshold = 0.0;        // ML's "aggregation: threshold" (dropping of weak connections)
+  // Spread the matrix over the ranks of MPI_COMM_WORLD (docs/distributed.md): each rank owns the
+  // rows of the spheres `sphere_rank` gives it (empty: equal runs of sphere index), ML builds its
+  // hierarchy across the ranks, and CG runs on each rank's share with inner products summed over
+  // them. Every rank constructs and solves with the same whole matrix and right-hand side, and
+  // gets the whole solution. Otherwise the matrix lives on this rank alone (MPI_COMM_SELF).
+  bool across_ranks = false;
+  std::vector<int> sphere_rank;
 };
 
 class MlSpringSolver {
@@ -42,6 +49,7 @@ class MlSpringSolver {
                   int max_iterations) const;
 
   int levels() const;
+  int ranks() const;  // the ranks the matrix is spread over
   // ML's operator complexity (Σ level nonzeros / fine nonzeros).
   double operator_complexity() const;
 

@@ -373,6 +373,9 @@ class SpringSolver {
   int levels() const {
     return multigrid_ ? multigrid_->levels() : ml_ ? ml_->levels() : 0;
   }
+  int ranks() const {
+    return ml_ ? ml_->ranks() : 1;
+  }
   double operator_complexity() const {
     return multigrid_ ? multigrid_->operator_complexity() : ml_ ? ml_->operator_complexity() : 0;
   }
@@ -594,9 +597,14 @@ StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options)
         "the max-magnitude symmetrisation is not linear: use the explicit solver");
   StaticResult r;
   const LinearNetwork net(model, options.strain);
+  // A large network takes the multigrid; spread over ranks, ML's (the hand-written one runs on
+  // one rank only).
+  const SpringSolverKind large = options.ml.across_ranks && MlSpringSolver::available()
+                                     ? SpringSolverKind::ml
+                                     : SpringSolverKind::multigrid;
   const SpringSolverKind kind =
       options.spring_solver != SpringSolverKind::automatic  ? options.spring_solver
-      : net.free_count() > options.multigrid_above_unknowns ? SpringSolverKind::multigrid
+      : net.free_count() > options.multigrid_above_unknowns ? large
                                                             : SpringSolverKind::direct;
   if (kind == SpringSolverKind::ml && !MlSpringSolver::available())
     throw std::invalid_argument(
@@ -617,6 +625,7 @@ StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options)
                     : kind == SpringSolverKind::ml      ? "ml"
                                                         : "direct";
   const bool multigrid = kind != SpringSolverKind::direct;  // an iterative spring solve
+  r.ranks = springs.ranks();
   r.multigrid_levels = springs.levels();
   r.multigrid_complexity = springs.operator_complexity();
 #ifdef DEMFEM_HAVE_CHOLMOD

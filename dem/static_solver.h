@@ -27,7 +27,8 @@ namespace demfem::dem {
 // How K u = f is solved: a Cholesky factor (exact, paid once, ~N^2 flops on a 3D network) or
 // multigrid-preconditioned CG (~N per solve, to a tolerance). `automatic` takes the factor up to
 // `multigrid_above_unknowns` free displacements. `ml`: the same CG preconditioned by Trilinos
-// ML's smoothed aggregation (dem/ml_solver.h; refused in a build without Trilinos).
+// ML's smoothed aggregation (dem/ml_solver.h; refused in a build without Trilinos), which alone
+// can spread over MPI ranks (MlOptions::across_ranks; then also `automatic`'s large choice).
 enum class SpringSolverKind { automatic, direct, multigrid, ml };
 // When the feedback gain is estimated (each power iteration is one sparse solve): `automatic`
 // whenever the solves are cheap (the direct factor) and whenever GMRES fails, to say why.
@@ -67,9 +68,10 @@ struct StaticResult {
   long matrix_nonzeros = 0;     // of the spring stiffness matrix (lower triangle)
   double factor_nonzeros = 0, factor_flops = 0;  // of its Cholesky factor (CHOLMOD; 0 otherwise)
   std::string spring_solver;                     // "direct", "multigrid" or "ml"
-  int multigrid_levels = 0;                      // of either multigrid (hand-written or ML)
-  double multigrid_complexity = 0;               // Σ level nonzeros / nonzeros of K
-  long spring_solves = 0, cg_iterations = 0;     // multigrid: CG iterations over all solves
+  int ranks = 1;  // the MPI ranks the spring solves ran on (ML across ranks; otherwise 1)
+  int multigrid_levels = 0;                   // of either multigrid (hand-written or ML)
+  double multigrid_complexity = 0;            // Σ level nonzeros / nonzeros of K
+  long spring_solves = 0, cg_iterations = 0;  // multigrid: CG iterations over all solves
   // factor_seconds: the spring solver's setup (the factor, or the multigrid hierarchy).
   double factor_seconds = 0, solve_seconds = 0, gain_seconds = 0, wall_seconds = 0;
   std::string failure;  // why it did not converge, empty if it did

@@ -3,8 +3,9 @@
 packing, the authors' reading (rotations, springs, dashpots, donor stresses), the strain source
 and, with CGAL, wall bonds through the cells. dem.h5, written by every rank through MPI-IO, must
 equal the serial file bit for bit, and the figures must be the serial ones; summary.json records
-dem.ranks. A static run stays whole on every rank (dem.ranks 1). An interrupted 2-rank run
-resumes on 2 ranks to the serial answer.
+dem.ranks. The static solver with ML spreads its spring solves over the ranks and gives the
+serial answer to its tolerance; with the direct factor it runs whole on every rank (dem.ranks
+1). An interrupted 2-rank run resumes on 2 ranks to the serial answer.
 
   check_distributed.py DEMFEM WORKDIR MPIRUN
 """
@@ -113,17 +114,85 @@ if "cgal" in built_with:
             scene("random_cells", dict(random_uniform, bonds="power_faces"),
                   {"law": "standard", "area_model": "exact"}))
 
-# A static run is not distributed: every rank solves it whole, rank 0 writes.
-static = scene("staggered_static", staggered, {"solver": "static"})
+# The static solver with ML: the spring solves spread over the ranks (dem.ranks N). ML aggregates
+# within each rank, so the preconditioner and the CG iterates differ from the serial ones: the
+# answer agrees to the solver's tolerance, not bit for bit.
+STATIC_FIGURES = ["E_macro", "nu_diagonal", "nu_bonds", "nu_faces", "E_interior", "nu_interior"]
+
+
+def close_files(a, b, tolerance):
+    """'' if the two dem.h5 files hold the same datasets, equal to `tolerance` of each one's
+    largest magnitude (forces: of the largest force, since a lattice's tangential forces are
+    round-off), else what differs."""
+    na, nb = datasets(a), datasets(b)
+    if na != nb:
+        return f"datasets differ: {sorted(set(na) ^ set(nb))}"
+    with h5py.File(a) as fa, h5py.File(b) as fb:
+        force_scale = max([np.nanmax(np.abs(fa[n][...]), initial=0.0) for n in na
+                           if "force" in n and fa[n].dtype.kind == "f"], default=0.0)
+        for n in na:
+            x, y = fa[n][...], fb[n][...]
+            if x.shape != y.shape:
+                return f"{n}: shapes {x.shape} vs {y.shape}"
+            if x.dtype.kind != "f":
+                if not np.array_equal(x, y):
+                    return f"{n} differs"
+                continue
+            scale = max(np.nanmax(np.abs(x), initial=0.0), 1e-300)
+            if "force" in n:
+                scale = max(scale, force_scale)
+            worst = np.nanmax(np.abs(x - y), initial=0.0) / scale
+            if not worst <= tolerance:
+                return f"{n} differs by {worst:.3g} of its largest magnitude"
+    return ""
+
+
+def compare_static(name, path, ranks_list=(2,)):
+    p1, out1 = run(path, 1, "serial")
+    check(f"{name}: the serial run ends", p1.returncode == 0, p1.stderr.strip()[-300:])
+    if p1.returncode != 0:
+        return
+    serial = json.load(open(os.path.join(out1, "summary.json")))["dem"]
+    check(f"{name}: serial dem.ranks is 1", serial.get("ranks") == 1, str(serial.get("ranks")))
+    for ranks in ranks_list:
+        p, out = run(path, ranks, f"np{ranks}")
+        check(f"{name}: {ranks} ranks end", p.returncode == 0, p.stderr.strip()[-300:])
+        if p.returncode != 0:
+            continue
+        dem = json.load(open(os.path.join(out, "summary.json")))["dem"]
+        check(f"{name}: dem.ranks is {ranks}", dem.get("ranks") == ranks, str(dem.get("ranks")))
+        check(f"{name}: converged on {ranks} ranks", dem.get("converged") is True,
+              str(dem.get("static_residual")))
+        # GMRES stops at a relative residual of 1e-10, each spring solve at 1e-12.
+        def close(a, b):
+            return a is None and b is None or (
+                a is not None and b is not None and abs(a - b) <= 1e-8 * abs(a))
+        far = [f"{k} {serial.get(k)!r} vs {dem.get(k)!r}" for k in STATIC_FIGURES
+               if not close(serial.get(k), dem.get(k))]
+        check(f"{name}: {ranks} ranks give the serial figures to 1e-8", not far, ", ".join(far))
+        why = close_files(os.path.join(out1, "dem.h5"), os.path.join(out, "dem.h5"), 1e-7)
+        check(f"{name}: dem.h5 written by {ranks} ranks equals the serial file to 1e-7", not why,
+              why)
+
+
+if "ml" in built_with:
+    ml = {"solver": "static", "static_spring_solver": "ml"}
+    compare_static("static, staggered, ML", scene("staggered_static_ml", staggered, ml), (2, 3))
+    compare_static("static, cartesian, ML", scene("cartesian_static_ml", cartesian, ml))
+    compare_static("static, random, ML",
+                   scene("random_static_ml", random_uniform, dict(ml, law="standard")))
+
+# The direct factor and the hand-written multigrid run on one rank: every rank solves whole.
+static = scene("staggered_static", staggered, {"solver": "static", "static_spring_solver": "direct"})
 p1, out1 = run(static, 1, "serial")
 p2, out2 = run(static, 2, "np2")
 ok = p1.returncode == 0 and p2.returncode == 0
-check("static on 2 ranks ends", ok, (p1.stderr + p2.stderr).strip()[-300:])
+check("static, direct, on 2 ranks ends", ok, (p1.stderr + p2.stderr).strip()[-300:])
 if ok:
     a = json.load(open(os.path.join(out1, "summary.json")))["dem"]
     b = json.load(open(os.path.join(out2, "summary.json")))["dem"]
-    check("static on 2 ranks: dem.ranks is 1", b.get("ranks") == 1, str(b.get("ranks")))
-    check("static on 2 ranks: the serial E", a["E_macro"] == b["E_macro"],
+    check("static, direct, on 2 ranks: dem.ranks is 1", b.get("ranks") == 1, str(b.get("ranks")))
+    check("static, direct, on 2 ranks: the serial E", a["E_macro"] == b["E_macro"],
           f"{a['E_macro']} vs {b['E_macro']}")
 
 # Interrupted on 2 ranks, resumed on 2 ranks: the serial answer, the serial file.
