@@ -1,10 +1,13 @@
 #!/usr/bin/python3
-"""Scaling of the distributed explicit DEM past this machine, on paper (issue 19, item 5).
+"""Scaling of the distributed explicit DEM past this machine, on paper (issue 19, item 5), and
+the static solver's distributed spring solves measured on 1 and 2 ranks.
 
 Measured here:
   1. the explicit step on staggered cubes (d = 2 cm, improved law, alpha areas, 200 fixed steps,
      one thread a rank) on 1 and 2 ranks, in alternating rounds: time a step, the ghost exchange,
      the ghosts and bytes a step (summary.json, dem.ranks_*);
+  1b. the static solver (ML spring solves across the ranks) on the --static-sides cubes, 1 and
+     2 ranks, alternating: wall time, iterations, E against the 1-rank E;
   2. the Morton partition's ghosts and neighbour parts for P = 2 ... 1024 on cubes up to 10^6
      spheres (build/bench/dem/partition_stats);
   3. the kernel's rate and the STREAM triad (build/bench/dem/bench_dem), for the bandwidth fraction.
@@ -14,7 +17,8 @@ bytes at an assumed link bandwidth) + the checks' allreduce every 20 steps; ghos
 the surface law g = c (N/P)^(2/3) fitted to item 2. The model is checked against item 1.
 
 Writes the section between the markers in reports/scaling.md and reports/scaling-distributed.csv.
-  bench/distributed_scaling.py [--sides 20 40] [--rounds 3] [--mpirun mpirun]
+  bench/distributed_scaling.py [--sides 20 40] [--static-sides 20 30] [--rounds 3]
+                               [--mpirun mpirun]
 """
 import argparse
 import csv
@@ -39,13 +43,17 @@ CHECK_INTERVAL = 20      # steps between the checks' allreduce (dem::ExplicitOpt
 BYTES_PER_SPHERE_STATE = 200 + 350 * 6.65  # the explicit model + state, a sphere (cost estimate)
 
 
-def scene(side, runs):
+def scene(side, runs, static=False):
     L = round(0.02 * (side - 1), 6)
-    s = {"name": f"staggered{side}_fixed200", "specimen": {"size": [L, L, L]},
+    dem = ({"law": "improved", "area_model": "alpha", "solver": "static",
+            "static_spring_solver": "ml"} if static else
+           {"law": "improved", "area_model": "alpha", "solver": "explicit",
+            "max_steps": 200, "tolerance": 1e-30})
+    s = {"name": f"staggered{side}_" + ("static_ml" if static else "fixed200"),
+         "specimen": {"size": [L, L, L]},
          "packing": {"kind": "staggered", "diameter": 0.02},
          "material": {"E": 1.0e9, "nu": 0.2, "density": 2500},
-         "dem": {"law": "improved", "area_model": "alpha", "solver": "explicit",
-                 "max_steps": 200, "tolerance": 1e-30},
+         "dem": dem,
          "load": {"kind": "ucs", "platens": "frictionless", "strain": 1e-4},
          "output": {"fields": False}}
     os.makedirs(runs, exist_ok=True)
@@ -89,6 +97,7 @@ def main():
     ap.add_argument("--bench", default=os.path.join(ROOT, "build", "bench", "dem", "bench_dem"))
     ap.add_argument("--mpirun", default="mpirun")
     ap.add_argument("--sides", type=int, nargs="+", default=[20, 40])
+    ap.add_argument("--static-sides", type=int, nargs="+", default=[20, 30])
     ap.add_argument("--partition-sides", type=int, nargs="+", default=[20, 40, 80])
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--runs", default=os.path.join(ROOT, "runs", "scaling-distributed"))
@@ -121,6 +130,27 @@ def main():
         print(f"side {side}: {row['spheres']} spheres, 1 rank {row['step_s_1'] * 1e3:.2f} ms, "
               f"2 ranks {row['step_s_2'] * 1e3:.2f} ms a step ({row['speedup_2']:.2f}x)",
               file=sys.stderr)
+
+    # 1b. Measured: the static solver, its ML spring solves on 1 and 2 ranks, alternating.
+    static_rows = []
+    for side in args.static_sides:
+        path = scene(side, args.runs, static=True)
+        t = {1: [], 2: []}
+        last = {}
+        for k in range(args.rounds):
+            for ranks in (1, 2):
+                d = run(args.demfem, args.mpirun, path, ranks, args.runs, f"r{k}")
+                t[ranks].append(d["solve_seconds"])
+                last[ranks] = d
+        row = {"spheres": last[1]["spheres"], "equations": last[1]["static_equations"],
+               "solve_s_1": statistics.median(t[1]), "solve_s_2": statistics.median(t[2]),
+               "gmres": [last[r]["static_iterations"] for r in (1, 2)],
+               "cg": [last[r]["static_cg_iterations"] for r in (1, 2)],
+               "E_relative_difference": abs(last[2]["E_macro"] / last[1]["E_macro"] - 1)}
+        row["speedup_2"] = row["solve_s_1"] / row["solve_s_2"]
+        static_rows.append(row)
+        print(f"static side {side}: {row['spheres']} spheres, 1 rank {row['solve_s_1']:.2f} s, "
+              f"2 ranks {row['solve_s_2']:.2f} s ({row['speedup_2']:.2f}x)", file=sys.stderr)
 
     # 2. Partition costs.
     parts = [2, 4, 8, 16, 32, 64, 128, 256, 512, 1024]
@@ -211,6 +241,20 @@ def main():
                      f" | {r['speedup_2']:.2f} | {max(r['ghosts_2']):,} | "
                      f"{r['exchange_s_per_step_2'] * 1e3:.3f} | "
                      f"{r['exchange_bytes_per_step_2']:,.0f} | {predicted * 1e3:.2f} |")
+    lines += ["", "### The static solver: ML's spring solves across the ranks", "",
+              "The same cubes' static fixed point (`dem.static_spring_solver = ml`, 1 thread a "
+              "rank): the spring matrix's rows spread over the ranks, the fixed-point iteration "
+              "whole on each (docs/distributed.md). Wall time of the static solve "
+              "(`solve_seconds`: setup, GMRES, final state).", "",
+              "| spheres | unknowns | 1 rank, s | 2 ranks, s | speed-up | GMRES its (1, 2 ranks) "
+              "| CG its (1, 2 ranks) | E, 2 ranks against 1 |", "|---|---|---|---|---|---|---|---|"]
+    for r in static_rows:
+        lines.append(f"| {r['spheres']:,} | {r['equations']:,} | {r['solve_s_1']:.2f} | "
+                     f"{r['solve_s_2']:.2f} | {r['speedup_2']:.2f} | {r['gmres'][0]}, "
+                     f"{r['gmres'][1]} | {r['cg'][0]}, {r['cg'][1]} | "
+                     f"{r['E_relative_difference']:.1e} |")
+    lines += ["", "Not modelled past this machine: the replicated fixed-point map and Krylov "
+              "vectors would bind before the spring solves do.", ""]
     lines += ["", f"Whole steps run at {step_rate / 1e6:.1f} M bond-steps/s on one core (the "
               f"largest cube); the bond kernel alone (`bench_dem`, BM_BondKernel/1, 1 thread) at "
               f"{rate / 1e6:.1f} M. The STREAM triad moves {triad / 1e9:.1f} GB/s on one thread: "
