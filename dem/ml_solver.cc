@@ -133,14 +133,21 @@ MlSpringSolver::MlSpringSolver(Eigen::SparseMatrix<double> lower, const std::vec
   for (long row = 0; row < n; ++row)
     if (owner[std::size_t(row / 3)] == rank) my_rows.push_back(int(row));
   m.rows = std::make_unique<Epetra_Map>(int(n), int(my_rows.size()), my_rows.data(), 0, *m.comm);
-  // Full row d of K: row d of the lower triangle (columns <= d) and column d of it (rows > d).
-  Eigen::SparseMatrix<double, Eigen::RowMajor> lower_rows = lower;
+  // Row d of K: column d of the lower triangle (rows >= d) and, by symmetry, the entries (d, c)
+  // of the columns c < d. Filled column by column, so that no row-major copy of K is held
+  // (Epetra sorts each row's columns when the matrix is completed).
   std::vector<int> lengths(my_rows.size(), 1);  // a support: one diagonal entry
-  for (std::size_t k = 0; k < my_rows.size(); ++k) {
-    const long d = free_of[std::size_t(my_rows[k])];
-    if (d >= 0)
-      lengths[k] = int(lower_rows.outerIndexPtr()[d + 1] - lower_rows.outerIndexPtr()[d] +
-                       lower.outerIndexPtr()[d + 1] - lower.outerIndexPtr()[d] - 1);
+  {
+    std::vector<int> below_diagonal(std::size_t(lower.rows()), 0);  // entries (d, c < d)
+    for (Eigen::Index c = 0; c < lower.cols(); ++c)
+      for (Eigen::SparseMatrix<double>::InnerIterator it(lower, c); it; ++it)
+        if (it.row() != c) ++below_diagonal[std::size_t(it.row())];
+    for (std::size_t k = 0; k < my_rows.size(); ++k) {
+      const long d = free_of[std::size_t(my_rows[k])];
+      if (d >= 0)
+        lengths[k] = int(lower.outerIndexPtr()[d + 1] - lower.outerIndexPtr()[d]) +
+                     below_diagonal[std::size_t(d)];
+    }
   }
   // This rank's free unknowns in ascending order (on one rank: all, in the caller's order).
   for (std::size_t d = 0; d < node_dof.size(); ++d)
@@ -149,34 +156,31 @@ MlSpringSolver::MlSpringSolver(Eigen::SparseMatrix<double> lower, const std::vec
       m.owned_row.push_back(m.rows->LID(int(node_dof[d])));
     }
   m.matrix = std::make_unique<Epetra_CrsMatrix>(Copy, *m.rows, lengths.data(), true);
+  auto owned = [&](long ml_row) { return owner[std::size_t(ml_row / 3)] == rank; };
+  auto insert = [&](long row, int count, const double* values, const int* columns) {
+    if (m.matrix->InsertGlobalValues(int(row), count, values, columns) < 0)
+      throw std::runtime_error("ml: Epetra refused a row of the spring matrix");
+  };
   // A support's Dirichlet row: the mean diagonal, so that its scale is the network's.
   const double support_diagonal = lower.rows() > 0 ? lower.diagonal().mean() : 1.0;
+  for (const int row : my_rows)
+    if (free_of[std::size_t(row)] < 0) insert(row, 1, &support_diagonal, &row);
   std::vector<int> columns;
   std::vector<double> values;
-  for (const int row : my_rows) {
+  for (Eigen::Index c = 0; c < lower.cols(); ++c) {
+    const long column_row = node_dof[std::size_t(c)];
+    const int column = int(column_row);
     columns.clear();
     values.clear();
-    const long d = free_of[std::size_t(row)];
-    if (d < 0) {
-      columns.push_back(row);
-      values.push_back(support_diagonal);
-    } else {
-      for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(lower_rows, d); it;
-           ++it) {
-        columns.push_back(int(node_dof[std::size_t(it.col())]));
-        values.push_back(it.value());
-      }
-      for (Eigen::SparseMatrix<double>::InnerIterator it(lower, d); it; ++it)
-        if (it.row() != d) {
-          columns.push_back(int(node_dof[std::size_t(it.row())]));
-          values.push_back(it.value());
-        }
+    for (Eigen::SparseMatrix<double>::InnerIterator it(lower, c); it; ++it) {
+      const long row = node_dof[std::size_t(it.row())];
+      columns.push_back(int(row));
+      values.push_back(it.value());
+      if (it.row() != c && owned(row)) insert(row, 1, &values.back(), &column);
     }
-    if (m.matrix->InsertGlobalValues(row, int(columns.size()), values.data(), columns.data()) < 0)
-      throw std::runtime_error("ml: Epetra refused a row of the spring matrix");
+    if (owned(column_row)) insert(column_row, int(columns.size()), values.data(), columns.data());
   }
-  lower = Eigen::SparseMatrix<double>();  // the Epetra matrix replaces both
-  lower_rows = Eigen::SparseMatrix<double, Eigen::RowMajor>();
+  lower = Eigen::SparseMatrix<double>();  // the Epetra matrix replaces it
   m.matrix->FillComplete();
   m.matrix->OptimizeStorage();
   if (ranks > 1) {
