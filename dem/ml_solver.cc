@@ -108,8 +108,9 @@ bool MlSpringSolver::available() {
   return true;
 }
 
-MlSpringSolver::MlSpringSolver(Eigen::SparseMatrix<double> lower, const std::vector<long>& node_dof,
-                               long spheres, const MlOptions& options)
+MlSpringSolver::MlSpringSolver(Eigen::SparseMatrix<double>&& lower,
+                               const std::vector<long>& node_dof, long spheres,
+                               const MlOptions& options)
     : impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
   const long n = 3 * spheres;
@@ -175,8 +176,10 @@ MlSpringSolver::MlSpringSolver(Eigen::SparseMatrix<double> lower, const std::vec
     if (m.matrix->InsertGlobalValues(row, int(columns.size()), values.data(), columns.data()) < 0)
       throw std::runtime_error("ml: Epetra refused a row of the spring matrix");
   }
-  lower = Eigen::SparseMatrix<double>();  // the Epetra matrix replaces both
-  lower_rows = Eigen::SparseMatrix<double, Eigen::RowMajor>();
+  // The Epetra matrix replaces both; swapped out, since assigning an empty matrix keeps the
+  // storage.
+  Eigen::SparseMatrix<double>().swap(lower);
+  Eigen::SparseMatrix<double, Eigen::RowMajor>().swap(lower_rows);
   m.matrix->FillComplete();
   m.matrix->OptimizeStorage();
   if (ranks > 1) {
@@ -260,7 +263,7 @@ bool MlSpringSolver::available() {
   return false;
 }
 
-MlSpringSolver::MlSpringSolver(Eigen::SparseMatrix<double>, const std::vector<long>&, long,
+MlSpringSolver::MlSpringSolver(Eigen::SparseMatrix<double>&&, const std::vector<long>&, long,
                                const MlOptions&) {
   throw std::invalid_argument(
       "the spring solver \"ml\" needs Trilinos ML, which this build was configured without");
@@ -282,5 +285,10 @@ double MlSpringSolver::operator_complexity() const {
 }
 
 #endif
+
+MlSpringSolver::MlSpringSolver(const Eigen::SparseMatrix<double>& lower,
+                               const std::vector<long>& node_dof, long spheres,
+                               const MlOptions& options)
+    : MlSpringSolver(Eigen::SparseMatrix<double>(lower), node_dof, spheres, options) {}
 
 }  // namespace demfem::dem

@@ -38,8 +38,12 @@ class MlSpringSolver {
 
   // `lower`: the lower triangle of K on the free unknowns; `node_dof[d]` = 3 × sphere +
   // component of free unknown d; `spheres`: the sphere count (3 × spheres rows in ML's matrix).
-  MlSpringSolver(Eigen::SparseMatrix<double> lower, const std::vector<long>& node_dof, long spheres,
-                 const MlOptions& options = {});
+  // Handed over (std::move), `lower` is emptied once the Epetra matrix holds it (Eigen 3.4's
+  // sparse matrices have no move constructor: a by-value parameter would be a second copy).
+  MlSpringSolver(Eigen::SparseMatrix<double>&& lower, const std::vector<long>& node_dof,
+                 long spheres, const MlOptions& options = {});
+  MlSpringSolver(const Eigen::SparseMatrix<double>& lower, const std::vector<long>& node_dof,
+                 long spheres, const MlOptions& options = {});
   ~MlSpringSolver();
   MlSpringSolver(const MlSpringSolver&) = delete;
   MlSpringSolver& operator=(const MlSpringSolver&) = delete;

@@ -67,8 +67,8 @@ Aggregation aggregate(const RowMatrix& filtered) {
 // counts first): Eigen's product of row-major matrices holds three copies of C (unsorted, its
 // transpose, the result), which at 10^6 spheres was the solver's peak memory. Each entry sums
 // its terms in the same order (increasing k along A's row) and keeps the same structural
-// entries, so the hierarchy is Eigen's to the bit.
-RowMatrix sparse_product(const RowMatrix& A, const RowMatrix& B) {
+// entries, so the hierarchy is Eigen's to the bit. Into C (a returned matrix could be copied).
+void sparse_product(const RowMatrix& A, const RowMatrix& B, RowMatrix& C) {
   const Eigen::Index n = A.rows(), m = B.cols();
   std::vector<Eigen::Index> mark(std::size_t(m), -1);
   Eigen::Index entries = 0;
@@ -79,7 +79,7 @@ RowMatrix sparse_product(const RowMatrix& A, const RowMatrix& B) {
           mark[std::size_t(b.col())] = i;
           ++entries;
         }
-  RowMatrix C(n, m);
+  C.resize(n, m);
   C.reserve(entries);
   std::fill(mark.begin(), mark.end(), -1);
   std::vector<double> row_sum(static_cast<std::size_t>(m));
@@ -102,13 +102,12 @@ RowMatrix sparse_product(const RowMatrix& A, const RowMatrix& B) {
     for (int j : columns) C.insertBack(i, j) = row_sum[std::size_t(j)];
   }
   C.finalize();
-  return C;
 }
 
-// (G + G^T) / 2 with the zeros dropped: the Galerkin product is symmetric to round-off only, and
-// the coarsest factor reads one triangle, the smoother both. In place when the pattern is
+// G = (G + G^T) / 2 with the zeros dropped: the Galerkin product is symmetric to round-off only,
+// and the coarsest factor reads one triangle, the smoother both. In place when the pattern is
 // symmetric (it is, for P^T A P of a symmetric A): no transposed copy and no sum beside G.
-RowMatrix symmetric_part(RowMatrix G) {
+void symmetrise(RowMatrix& G) {
   G.makeCompressed();
   const Eigen::Index n = G.rows();
   const int* outer = G.outerIndexPtr();
@@ -135,12 +134,17 @@ RowMatrix symmetric_part(RowMatrix G) {
   }
   G.prune(0.0);
   G.data().squeeze();
-  return G;
 }
 
 }  // namespace
 
-MultigridSolver::MultigridSolver(Eigen::SparseMatrix<double> lower,
+MultigridSolver::MultigridSolver(const Eigen::SparseMatrix<double>& lower,
+                                 const std::vector<int>& component, const MultigridOptions& options)
+    : MultigridSolver(Eigen::SparseMatrix<double>(lower), component, options) {}
+
+// Every matrix changes hands by swap(): Eigen 3.4's std::move of a sparse matrix is a deep copy,
+// which at 10^6 spheres held the first level twice through its setup.
+MultigridSolver::MultigridSolver(Eigen::SparseMatrix<double>&& lower,
                                  const std::vector<int>& component, const MultigridOptions& options)
     : options_(options) {
   if (lower.rows() != lower.cols() || Eigen::Index(component.size()) != lower.rows())
@@ -151,18 +155,17 @@ MultigridSolver::MultigridSolver(Eigen::SparseMatrix<double> lower,
         "multigrid: options out of range (smoothing_degree >= 1, smoothing_range > 1, "
         "coarsest_unknowns >= 1, max_levels >= 1, strength >= 0)");
   // The last level is solved directly.
-  auto make_coarsest = [this](Level&& l) {
+  auto make_coarsest = [this](const Level& l) {
     coarsest_.compute(Eigen::SparseMatrix<double>(l.A));
     if (coarsest_.info() != Eigen::Success)
       throw std::invalid_argument("multigrid: the coarsest operator is not positive definite");
-    levels_.push_back(std::move(l));
   };
   RowMatrix A = lower.selfadjointView<Eigen::Lower>();
-  lower = Eigen::SparseMatrix<double>();  // the full first level replaces it
+  Eigen::SparseMatrix<double>().swap(lower);  // the full first level replaces it
   std::vector<int> comp = component;
   for (int level = 0;; ++level) {
-    Level l;
-    l.A = std::move(A);
+    Level& l = levels_.emplace_back();
+    l.A.swap(A);
     l.A.makeCompressed();
     const Eigen::Index n = l.A.rows();
     l.inverse_diagonal.resize(n);
@@ -173,7 +176,7 @@ MultigridSolver::MultigridSolver(Eigen::SparseMatrix<double> lower,
     }
     const bool last = n <= options_.coarsest_unknowns || level + 1 >= options_.max_levels;
     if (last) {
-      make_coarsest(std::move(l));
+      make_coarsest(l);
       break;
     }
     // The smoother's interval must cover the whole spectrum of D^-1 A (Chebyshev diverges
@@ -273,7 +276,7 @@ MultigridSolver::MultigridSolver(Eigen::SparseMatrix<double> lower,
       l.P.data().squeeze();  // reserved for A_F's entries: give back what P did not use
     } while (false);
     if (!coarsening) {
-      make_coarsest(std::move(l));
+      make_coarsest(l);
       break;
     }
     {
@@ -281,15 +284,16 @@ MultigridSolver::MultigridSolver(Eigen::SparseMatrix<double> lower,
       // same order) and A P freed as soon as it is used.
       RowMatrix galerkin;
       {
-        const RowMatrix AP = sparse_product(l.A, l.P);
-        galerkin = sparse_product(RowMatrix(l.P.transpose()), AP);
+        RowMatrix AP;
+        sparse_product(l.A, l.P, AP);
+        sparse_product(RowMatrix(l.P.transpose()), AP, galerkin);
       }
-      A = symmetric_part(std::move(galerkin));
+      symmetrise(galerkin);
+      A.swap(galerkin);
     }
     std::vector<int> coarse_comp(g.count);
     for (Eigen::Index i = 0; i < n; ++i) coarse_comp[g.of[i]] = comp[i];
     comp = std::move(coarse_comp);
-    levels_.push_back(std::move(l));
   }
 }
 

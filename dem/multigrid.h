@@ -12,6 +12,7 @@
 
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
+#include <deque>
 #include <vector>
 
 #include "dem/pcg.h"
@@ -32,8 +33,12 @@ struct MultigridOptions {
 class MultigridSolver {
  public:
   // `lower`: the lower triangle of a symmetric positive definite matrix; `component[d]` the
-  // displacement component (0, 1, 2) of unknown d.
-  MultigridSolver(Eigen::SparseMatrix<double> lower, const std::vector<int>& component,
+  // displacement component (0, 1, 2) of unknown d. Handed over (std::move), `lower` is emptied
+  // once the first level is built: Eigen 3.4's sparse matrices have no move constructor, so a
+  // by-value parameter would hold a second copy of K through the setup.
+  MultigridSolver(Eigen::SparseMatrix<double>&& lower, const std::vector<int>& component,
+                  const MultigridOptions& options = {});
+  MultigridSolver(const Eigen::SparseMatrix<double>& lower, const std::vector<int>& component,
                   const MultigridOptions& options = {});
 
   // Preconditioned CG from the initial guess in x, to ||b - K x|| <= tolerance ||b||.
@@ -62,7 +67,9 @@ class MultigridSolver {
   void smooth(const Level& l, const Eigen::VectorXd& b, Eigen::VectorXd& x, bool from_zero) const;
 
   MultigridOptions options_;
-  std::vector<Level> levels_;
+  // A deque: a std::vector would copy every level when it grows (Eigen's sparse matrices are
+  // copied, not moved).
+  std::deque<Level> levels_;
   Eigen::SimplicialLLT<Eigen::SparseMatrix<double>> coarsest_;
 };
 

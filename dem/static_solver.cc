@@ -349,7 +349,7 @@ struct SpringSolveError : std::runtime_error {
 class SpringSolver {
  public:
   // K is handed over: the multigrids free it once their own copy is built.
-  SpringSolver(Eigen::SparseMatrix<double> K, const LinearNetwork& net, long spheres,
+  SpringSolver(Eigen::SparseMatrix<double>&& K, const LinearNetwork& net, long spheres,
                SpringSolverKind kind, const StaticOptions& options) {
     if (kind == SpringSolverKind::multigrid) {
       multigrid_ =
