@@ -63,45 +63,139 @@ Aggregation aggregate(const RowMatrix& filtered) {
   return g;
 }
 
-// C = A B by Gustavson's row-by-row product into storage of the exact size (a symbolic pass
-// counts first): Eigen's product of row-major matrices holds three copies of C (unsorted, its
-// transpose, the result), which at 10^6 spheres was the solver's peak memory. Each entry sums
-// its terms in the same order (increasing k along A's row) and keeps the same structural
-// entries, so the hierarchy is Eigen's to the bit. Into C (a returned matrix could be copied).
-void sparse_product(const RowMatrix& A, const RowMatrix& B, RowMatrix& C) {
-  const Eigen::Index n = A.rows(), m = B.cols();
-  std::vector<Eigen::Index> mark(std::size_t(m), -1);
+// Gustavson's scatter of one sparse row: each entry sums its terms in the order they come, the
+// first one assigned, so a product built from it keeps every structural entry and sums as a
+// plain row-by-row product does (increasing k along the left factor's row).
+class RowAccumulator {
+ public:
+  explicit RowAccumulator(Eigen::Index columns)
+      : mark_(std::size_t(columns), -1), sum_(std::size_t(columns)) {}
+  void clear() {
+    ++row_;
+    columns_.clear();
+  }
+  void add(Eigen::Index j, double term) {
+    const std::size_t k = std::size_t(j);
+    if (mark_[k] != row_) {
+      mark_[k] = row_;
+      sum_[k] = term;
+      columns_.push_back(int(j));
+    } else {
+      sum_[k] += term;
+    }
+  }
+  std::size_t size() const { return columns_.size(); }
+  const std::vector<int>& sorted_columns() {
+    std::sort(columns_.begin(), columns_.end());
+    return columns_;
+  }
+  double operator[](int j) const { return sum_[std::size_t(j)]; }
+
+ private:
+  std::vector<long> mark_;
+  std::vector<double> sum_;
+  std::vector<int> columns_;
+  long row_ = -1;
+};
+
+// Row r of C = row rows[r] of A B, into storage of the exact size (a first pass counts): Eigen's
+// product of row-major matrices holds three copies of its result (unsorted, its transpose, the
+// result).
+void rows_product(const RowMatrix& A, const std::vector<int>& rows, const RowMatrix& B,
+                  RowAccumulator& row, RowMatrix& C) {
+  auto scatter = [&](int i) {
+    row.clear();
+    for (RowMatrix::InnerIterator a(A, i); a; ++a)
+      for (RowMatrix::InnerIterator b(B, a.col()); b; ++b) row.add(b.col(), b.value() * a.value());
+  };
   Eigen::Index entries = 0;
-  for (Eigen::Index i = 0; i < n; ++i)
-    for (RowMatrix::InnerIterator a(A, i); a; ++a)
-      for (RowMatrix::InnerIterator b(B, a.col()); b; ++b)
-        if (mark[std::size_t(b.col())] != i) {
-          mark[std::size_t(b.col())] = i;
-          ++entries;
-        }
-  C.resize(n, m);
+  for (int i : rows) {
+    scatter(i);
+    entries += Eigen::Index(row.size());
+  }
+  C.resize(Eigen::Index(rows.size()), B.cols());
   C.reserve(entries);
-  std::fill(mark.begin(), mark.end(), -1);
-  std::vector<double> row_sum(static_cast<std::size_t>(m));
-  std::vector<int> columns;
-  for (Eigen::Index i = 0; i < n; ++i) {
-    columns.clear();
-    for (RowMatrix::InnerIterator a(A, i); a; ++a)
-      for (RowMatrix::InnerIterator b(B, a.col()); b; ++b) {
-        const std::size_t j = std::size_t(b.col());
-        if (mark[j] != i) {
-          mark[j] = i;
-          row_sum[j] = b.value() * a.value();
-          columns.push_back(int(j));
-        } else {
-          row_sum[j] += b.value() * a.value();
-        }
-      }
-    std::sort(columns.begin(), columns.end());
-    C.startVec(i);
-    for (int j : columns) C.insertBack(i, j) = row_sum[std::size_t(j)];
+  for (std::size_t r = 0; r < rows.size(); ++r) {
+    scatter(rows[r]);
+    C.startVec(Eigen::Index(r));
+    for (int j : row.sorted_columns()) C.insertBack(Eigen::Index(r), j) = row[j];
   }
   C.finalize();
+}
+
+// Rows of a sparse matrix gathered block by block, then copied into one compressed matrix.
+struct RowBlock {
+  std::vector<int> length;
+  std::vector<int> column;
+  std::vector<double> value;
+};
+
+void concatenate(std::vector<RowBlock>& blocks, Eigen::Index cols, RowMatrix& G) {
+  Eigen::Index rows = 0, entries = 0;
+  for (const RowBlock& b : blocks) {
+    rows += Eigen::Index(b.length.size());
+    entries += Eigen::Index(b.column.size());
+  }
+  G.resize(rows, cols);
+  G.resizeNonZeros(entries);
+  int* outer = G.outerIndexPtr();
+  Eigen::Index row = 0, at = 0;
+  for (RowBlock& b : blocks) {
+    for (int length : b.length) {
+      outer[row + 1] = outer[row] + length;
+      ++row;
+    }
+    std::copy(b.column.begin(), b.column.end(), G.innerIndexPtr() + at);
+    std::copy(b.value.begin(), b.value.end(), G.valuePtr() + at);
+    at += Eigen::Index(b.column.size());
+    b = RowBlock();  // freed as soon as copied
+  }
+}
+
+// G = P^T (A P), a block of coarse rows at a time, each from the rows of A P it reads, computed
+// for the block and freed after it: A P whole is as large as A (1 GB at 10^6 spheres), an eighth
+// of it is not. The rows of A P and the sums of G are those of the two products one after the
+// other (each G_IJ sums over the fine rows in increasing order), so G is the same to the bit; a
+// fine row read by two blocks is computed twice.
+void galerkin_product(const RowMatrix& A, const RowMatrix& P, long block_rows_at_least,
+                      RowMatrix& G) {
+  const RowMatrix R = P.transpose();
+  const Eigen::Index n = A.rows(), coarse = P.cols();
+  const std::size_t block_rows = std::size_t(std::max(long(n) / 8 + 1, block_rows_at_least));
+  RowAccumulator fine_row(coarse), coarse_row(coarse);
+  std::vector<Eigen::Index> seen(std::size_t(n), -1);   // the block that last read fine row i
+  std::vector<int> local(static_cast<std::size_t>(n));  // fine row i's row in the block's A P
+  std::vector<int> rows;
+  std::vector<RowBlock> blocks;
+  RowMatrix AP;
+  for (Eigen::Index first = 0, last = 0; first < coarse; first = last) {
+    rows.clear();
+    for (; last < coarse && (last == first || rows.size() < block_rows); ++last)
+      for (RowMatrix::InnerIterator r(R, last); r; ++r)
+        if (seen[std::size_t(r.col())] != first) {
+          seen[std::size_t(r.col())] = first;
+          rows.push_back(int(r.col()));
+        }
+    std::sort(rows.begin(), rows.end());  // A read in order
+    for (std::size_t k = 0; k < rows.size(); ++k) local[std::size_t(rows[k])] = int(k);
+    rows_product(A, rows, P, fine_row, AP);
+    RowBlock& b = blocks.emplace_back();
+    for (Eigen::Index I = first; I < last; ++I) {
+      coarse_row.clear();
+      for (RowMatrix::InnerIterator r(R, I); r; ++r)
+        for (RowMatrix::InnerIterator ap(AP, local[std::size_t(r.col())]); ap; ++ap)
+          coarse_row.add(ap.col(), ap.value() * r.value());
+      b.length.push_back(int(coarse_row.size()));
+      for (int j : coarse_row.sorted_columns()) {
+        b.column.push_back(j);
+        b.value.push_back(coarse_row[j]);
+      }
+    }
+    b.column.shrink_to_fit();
+    b.value.shrink_to_fit();
+  }
+  RowMatrix().swap(AP);  // assigning an empty matrix would keep the storage
+  concatenate(blocks, coarse, G);
 }
 
 // G = (G + G^T) / 2 with the zeros dropped: the Galerkin product is symmetric to round-off only,
@@ -150,10 +244,11 @@ MultigridSolver::MultigridSolver(Eigen::SparseMatrix<double>&& lower,
   if (lower.rows() != lower.cols() || Eigen::Index(component.size()) != lower.rows())
     throw std::invalid_argument("multigrid: matrix and component labels disagree in size");
   if (options.smoothing_degree < 1 || !(options.smoothing_range > 1) ||
-      options.coarsest_unknowns < 1 || options.max_levels < 1 || !(options.strength >= 0))
+      options.coarsest_unknowns < 1 || options.max_levels < 1 || !(options.strength >= 0) ||
+      options.galerkin_block_rows < 1)
     throw std::invalid_argument(
         "multigrid: options out of range (smoothing_degree >= 1, smoothing_range > 1, "
-        "coarsest_unknowns >= 1, max_levels >= 1, strength >= 0)");
+        "coarsest_unknowns >= 1, max_levels >= 1, strength >= 0, galerkin_block_rows >= 1)");
   // The last level is solved directly.
   auto make_coarsest = [this](const Level& l) {
     coarsest_.compute(Eigen::SparseMatrix<double>(l.A));
@@ -281,13 +376,9 @@ MultigridSolver::MultigridSolver(Eigen::SparseMatrix<double>&& lower,
     }
     {
       // P^T A P, with no R kept (the V-cycle restricts by P^T directly: the same sums in the
-      // same order) and A P freed as soon as it is used.
+      // same order).
       RowMatrix galerkin;
-      {
-        RowMatrix AP;
-        sparse_product(l.A, l.P, AP);
-        sparse_product(RowMatrix(l.P.transpose()), AP, galerkin);
-      }
+      galerkin_product(l.A, l.P, options_.galerkin_block_rows, galerkin);
       symmetrise(galerkin);
       A.swap(galerkin);
     }

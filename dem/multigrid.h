@@ -27,6 +27,9 @@ struct MultigridOptions {
   int smoothing_degree = 2;  // Chebyshev polynomial degree, before and after the coarse correction
   double smoothing_range = 30;    // smoothed part of the spectrum: [λmax / range, λmax]
   long coarsest_unknowns = 2000;  // solved directly
+  // The Galerkin product forms A P this many fine rows at a time (at least an eighth of a
+  // level's): memory against the rows two blocks share, which are formed twice.
+  long galerkin_block_rows = 65536;
   int max_levels = 25;
 };
 
@@ -50,6 +53,13 @@ class MultigridSolver {
 
   int levels() const { return int(levels_.size()); }
   long unknowns(int level) const { return levels_[level].A.rows(); }
+  // Level `level`'s operator and its prolongation from the next level (empty on the last one).
+  const Eigen::SparseMatrix<double, Eigen::RowMajor>& level_operator(int level) const {
+    return levels_[level].A;
+  }
+  const Eigen::SparseMatrix<double, Eigen::RowMajor>& prolongation(int level) const {
+    return levels_[level].P;
+  }
   // Σ nonzeros over the levels / nonzeros of K: the memory and work of a V-cycle relative to one
   // product with K.
   double operator_complexity() const;

@@ -128,6 +128,41 @@ TEST(SpringMultigrid, PreconditionerIsSymmetricPositiveDefinite) {
   EXPECT_GT(v.dot(Mv), 0.0);
 }
 
+// Each coarse operator is the symmetric part of Eigen's own P^T (A P), pattern and values to the
+// bit (the setup forms it a block of coarse rows at a time, never holding A P whole): in one
+// block a level and in many.
+TEST(SpringMultigrid, CoarseOperatorsAreTheGalerkinProductsToTheBit) {
+  using RowMatrix = Eigen::SparseMatrix<double, Eigen::RowMajor>;
+  std::vector<int> component;
+  const Eigen::SparseMatrix<double> K = lattice_springs(16, component);
+  for (long block_rows : {100000L, 64L}) {
+    MultigridOptions o;
+    o.coarsest_unknowns = 20;
+    o.galerkin_block_rows = block_rows;
+    const MultigridSolver mg(K, component, o);
+    ASSERT_GE(mg.levels(), 4);
+    for (int level = 0; level + 1 < mg.levels(); ++level) {
+      const RowMatrix& A = mg.level_operator(level);
+      const RowMatrix& P = mg.prolongation(level);
+      const RowMatrix AP = A * P;
+      const RowMatrix G = RowMatrix(P.transpose()) * AP;
+      RowMatrix expected = 0.5 * (G + RowMatrix(G.transpose()));
+      expected.prune(0.0);
+      const RowMatrix& coarse = mg.level_operator(level + 1);
+      ASSERT_EQ(coarse.rows(), expected.rows());
+      ASSERT_EQ(coarse.nonZeros(), expected.nonZeros()) << "level " << level;
+      for (Eigen::Index i = 0; i < coarse.rows(); ++i) {
+        RowMatrix::InnerIterator c(coarse, i), e(expected, i);
+        for (; c && e; ++c, ++e) {
+          ASSERT_EQ(c.col(), e.col()) << "level " << level << " row " << i;
+          ASSERT_EQ(c.value(), e.value()) << "level " << level << " row " << i;
+        }
+        EXPECT_FALSE(c || e);
+      }
+    }
+  }
+}
+
 TEST(SpringMultigrid, RefusesAnUnknownWithoutStiffnessAndBadOptions) {
   std::vector<int> component;
   Eigen::SparseMatrix<double> K = lattice_springs(5, component);
