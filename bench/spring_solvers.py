@@ -41,11 +41,13 @@ def main():
     ap.add_argument("--out", default=os.path.join(ROOT, "reports", "spring-solvers"))
     args = ap.parse_args()
     exe = os.path.join(args.build, "bench", "dem", "bench_spring_solvers")
+    load_start = os.getloadavg()
     runs = []
     for side in args.sides:
         for k in range(args.repeats):
             for solver in (("amg", "ml") if k % 2 == 0 else ("ml", "amg")):
                 runs.append(run(exe, side, solver))
+    load_end = os.getloadavg()
     with open(args.out + ".csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(runs[0]))
         w.writeheader()
@@ -64,7 +66,10 @@ def main():
              f"{args.repeats} alternating repeats. `amg`: dem/multigrid.h (Chebyshev degree 2, "
              "coarsest 2,000 unknowns); `ml`: ML_Epetra::MultiLevelPreconditioner, \"SA\" "
              "defaults, 3 PDE equations (translations as near null space). Memory: the peak RSS "
-             "increase of the solver's setup and solves over the model and K.", "",
+             "increase of the solver's setup and solves over the model and K. Load average "
+             f"(1, 5, 15 min) {load_start[0]:.2f}, {load_start[1]:.2f}, {load_start[2]:.2f} at the "
+             f"start, {load_end[0]:.2f}, {load_end[1]:.2f}, {load_end[2]:.2f} at the end (other "
+             "work shares the 2 cores).", "",
              "| side | spheres | unknowns | solver | levels | op. complexity | setup s | solve s | CG iterations | worst residual | solver MiB | peak MiB |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for (side, solver), r in sorted(rows.items()):
