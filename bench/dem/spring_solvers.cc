@@ -4,6 +4,7 @@
 // bench/spring_solvers.py alternates them. Prints one JSON object.
 //
 // Usage: bench_spring_solvers --side 40 --solver amg|ml [--solves 3] [--tolerance 1e-12]
+//        [--galerkin-block-rows 65536]
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -54,6 +55,7 @@ int main(int argc, char** argv) {
   int side = 20, solves = 3;
   double tolerance = 1e-12;
   std::string solver = "amg";
+  MultigridOptions amg_options;
   for (int a = 1; a + 1 < argc; a += 2) {
     const std::string k = argv[a], v = argv[a + 1];
     if (k == "--side")
@@ -64,6 +66,8 @@ int main(int argc, char** argv) {
       solves = std::stoi(v);
     else if (k == "--tolerance")
       tolerance = std::stod(v);
+    else if (k == "--galerkin-block-rows")
+      amg_options.galerkin_block_rows = std::stol(v);
     else {
       std::fprintf(stderr, "unknown option %s\n", k.c_str());
       return 2;
@@ -86,7 +90,7 @@ int main(int argc, char** argv) {
   std::unique_ptr<MultigridSolver> amg;
   std::unique_ptr<MlSpringSolver> ml;
   if (solver == "amg")
-    amg = std::make_unique<MultigridSolver>(std::move(sys->lower), sys->component);
+    amg = std::make_unique<MultigridSolver>(std::move(sys->lower), sys->component, amg_options);
   else
     ml = std::make_unique<MlSpringSolver>(std::move(sys->lower), sys->node_dof, sys->spheres);
   const double setup = seconds_since(setup_start);
