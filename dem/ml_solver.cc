@@ -108,8 +108,9 @@ bool MlSpringSolver::available() {
   return true;
 }
 
-MlSpringSolver::MlSpringSolver(Eigen::SparseMatrix<double> lower, const std::vector<long>& node_dof,
-                               long spheres, const MlOptions& options)
+MlSpringSolver::MlSpringSolver(Eigen::SparseMatrix<double>&& lower,
+                               const std::vector<long>& node_dof, long spheres,
+                               const MlOptions& options)
     : impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
   const long n = 3 * spheres;
@@ -180,7 +181,9 @@ MlSpringSolver::MlSpringSolver(Eigen::SparseMatrix<double> lower, const std::vec
     }
     if (owned(column_row)) insert(column_row, int(columns.size()), values.data(), columns.data());
   }
-  lower = Eigen::SparseMatrix<double>();  // the Epetra matrix replaces it
+  // The Epetra matrix replaces it; swapped out, since assigning an empty matrix keeps the
+  // storage.
+  Eigen::SparseMatrix<double>().swap(lower);
   m.matrix->FillComplete();
   m.matrix->OptimizeStorage();
   if (ranks > 1) {
@@ -264,7 +267,7 @@ bool MlSpringSolver::available() {
   return false;
 }
 
-MlSpringSolver::MlSpringSolver(Eigen::SparseMatrix<double>, const std::vector<long>&, long,
+MlSpringSolver::MlSpringSolver(Eigen::SparseMatrix<double>&&, const std::vector<long>&, long,
                                const MlOptions&) {
   throw std::invalid_argument(
       "the spring solver \"ml\" needs Trilinos ML, which this build was configured without");
@@ -286,5 +289,10 @@ double MlSpringSolver::operator_complexity() const {
 }
 
 #endif
+
+MlSpringSolver::MlSpringSolver(const Eigen::SparseMatrix<double>& lower,
+                               const std::vector<long>& node_dof, long spheres,
+                               const MlOptions& options)
+    : MlSpringSolver(Eigen::SparseMatrix<double>(lower), node_dof, spheres, options) {}
 
 }  // namespace demfem::dem

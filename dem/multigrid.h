@@ -12,6 +12,7 @@
 
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
+#include <deque>
 #include <vector>
 
 #include "dem/pcg.h"
@@ -26,14 +27,21 @@ struct MultigridOptions {
   int smoothing_degree = 2;  // Chebyshev polynomial degree, before and after the coarse correction
   double smoothing_range = 30;    // smoothed part of the spectrum: [λmax / range, λmax]
   long coarsest_unknowns = 2000;  // solved directly
+  // The Galerkin product forms A P this many fine rows at a time (at least an eighth of a
+  // level's): memory against the rows two blocks share, which are formed twice.
+  long galerkin_block_rows = 65536;
   int max_levels = 25;
 };
 
 class MultigridSolver {
  public:
   // `lower`: the lower triangle of a symmetric positive definite matrix; `component[d]` the
-  // displacement component (0, 1, 2) of unknown d.
-  MultigridSolver(Eigen::SparseMatrix<double> lower, const std::vector<int>& component,
+  // displacement component (0, 1, 2) of unknown d. Handed over (std::move), `lower` is emptied
+  // once the first level is built: Eigen 3.4's sparse matrices have no move constructor, so a
+  // by-value parameter would hold a second copy of K through the setup.
+  MultigridSolver(Eigen::SparseMatrix<double>&& lower, const std::vector<int>& component,
+                  const MultigridOptions& options = {});
+  MultigridSolver(const Eigen::SparseMatrix<double>& lower, const std::vector<int>& component,
                   const MultigridOptions& options = {});
 
   // Preconditioned CG from the initial guess in x, to ||b - K x|| <= tolerance ||b||.
@@ -45,6 +53,13 @@ class MultigridSolver {
 
   int levels() const { return int(levels_.size()); }
   long unknowns(int level) const { return levels_[level].A.rows(); }
+  // Level `level`'s operator and its prolongation from the next level (empty on the last one).
+  const Eigen::SparseMatrix<double, Eigen::RowMajor>& level_operator(int level) const {
+    return levels_[level].A;
+  }
+  const Eigen::SparseMatrix<double, Eigen::RowMajor>& prolongation(int level) const {
+    return levels_[level].P;
+  }
   // Σ nonzeros over the levels / nonzeros of K: the memory and work of a V-cycle relative to one
   // product with K.
   double operator_complexity() const;
@@ -62,7 +77,9 @@ class MultigridSolver {
   void smooth(const Level& l, const Eigen::VectorXd& b, Eigen::VectorXd& x, bool from_zero) const;
 
   MultigridOptions options_;
-  std::vector<Level> levels_;
+  // A deque: a std::vector would copy every level when it grows (Eigen's sparse matrices are
+  // copied, not moved).
+  std::deque<Level> levels_;
   Eigen::SimplicialLLT<Eigen::SparseMatrix<double>> coarsest_;
 };
 
