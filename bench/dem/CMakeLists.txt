@@ -9,7 +9,7 @@ add_executable(partition_stats partition_stats.cc)
 target_link_libraries(partition_stats PRIVATE demfem_dem)
 target_compile_options(partition_stats PRIVATE ${DEMFEM_WARNINGS})
 
-add_executable(kernel_ab kernel_ab.cc baseline_kernel.cc)
+add_executable(kernel_ab kernel_ab.cc baseline_kernel.cc chunked_kernel.cc)
 target_link_libraries(kernel_ab PRIVATE demfem_dem)
 target_compile_options(kernel_ab PRIVATE ${DEMFEM_WARNINGS})
 

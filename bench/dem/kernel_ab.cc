@@ -1,6 +1,8 @@
-// The bond kernel against the one before issue 19 (bench/dem/baseline_kernel.cc) in one process,
-// alternating evaluation by evaluation on the staggered cube (220,700 bonds): the fastest and
-// the median of each, and the ratio of the fastest, which a loaded host disturbs least.
+// The bond kernel against the one before issue 19 (bench/dem/baseline_kernel.cc) and the scalar
+// chunked one that preceded the vectorised bond pass (bench/dem/chunked_kernel.cc) in one
+// process, alternating evaluation by evaluation on the staggered cube (220,700 bonds): the
+// fastest and the median of each, and the ratios of the fastest, which a loaded host disturbs
+// least.
 //   OMP_NUM_THREADS=1 build/bench/dem/kernel_ab [evaluations, default 150]
 #include <algorithm>
 #include <chrono>
@@ -9,6 +11,7 @@
 #include <vector>
 
 #include "bench/dem/baseline_kernel.h"
+#include "bench/dem/chunked_kernel.h"
 #include "dem/area_models.h"
 
 using namespace demfem;
@@ -27,9 +30,9 @@ int main(int argc, char** argv) {
     DemState now = initial_state(m);
     for (std::size_t i = 0; i < m.spheres(); ++i)
       now.u[i] = now.v[i] = {0, 0, -1e-4 * m.packing.position[i].z};
-    DemState before = now;
+    DemState before = now, chunked = now;
     BaselineScratch scratch;
-    std::vector<double> t_now, t_before;
+    std::vector<double> t_now, t_before, t_chunked;
     using Clock = std::chrono::steady_clock;
     for (int e = 0; e < evaluations; ++e) {
       const auto t0 = Clock::now();
@@ -37,17 +40,21 @@ int main(int argc, char** argv) {
       const auto t1 = Clock::now();
       baseline_evaluate_bond_forces(m, before, scratch, 1e-6, false);
       const auto t2 = Clock::now();
+      chunked_evaluate_bond_forces(m, chunked, 1e-6, false);
+      const auto t3 = Clock::now();
       t_now.push_back(std::chrono::duration<double>(t1 - t0).count());
       t_before.push_back(std::chrono::duration<double>(t2 - t1).count());
+      t_chunked.push_back(std::chrono::duration<double>(t3 - t2).count());
     }
-    std::sort(t_now.begin(), t_now.end());
-    std::sort(t_before.begin(), t_before.end());
+    for (std::vector<double>* t : {&t_now, &t_before, &t_chunked}) std::sort(t->begin(), t->end());
     const double nb = double(m.bonds.size()) * 1e-6;
+    const auto rate = [nb](const std::vector<double>& t, std::size_t k) { return nb / t[k]; };
+    const std::size_t mid = t_now.size() / 2;
     std::printf(
-        "%s law: new %.1f (median %.1f) M bond-steps/s, baseline %.1f (median %.1f), fastest "
-        "new/baseline %.3f\n",
-        improved ? "improved" : "standard", nb / t_now.front(), nb / t_now[t_now.size() / 2],
-        nb / t_before.front(), nb / t_before[t_before.size() / 2],
-        t_before.front() / t_now.front());
+        "%s law: new %.1f (median %.1f) M bond-steps/s, baseline %.1f (median %.1f), chunked "
+        "%.1f (median %.1f); fastest new/baseline %.3f, new/chunked %.3f\n",
+        improved ? "improved" : "standard", rate(t_now, 0), rate(t_now, mid), rate(t_before, 0),
+        rate(t_before, mid), rate(t_chunked, 0), rate(t_chunked, mid),
+        t_before.front() / t_now.front(), t_chunked.front() / t_now.front());
   }
 }
