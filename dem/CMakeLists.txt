@@ -2,6 +2,11 @@
 add_library(demfem_dem STATIC packing.cc bonds.cc random_packing.cc rattlers.cc area_models.cc ucs_model.cc bond_kernel.cc arnoldi.cc explicit_solver.cc stability.cc static_solver.cc multigrid.cc ml_solver.cc measure.cc wave_solver.cc partition.cc)
 target_include_directories(demfem_dem PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_options(demfem_dem PRIVATE ${DEMFEM_WARNINGS})
+# The bond kernel runs its law across SIMD lanes and must give the bits of the scalar law: no
+# a * b + c may become a fused multiply-add (rounded once), whatever the target; and √ must not
+# branch to set errno (it never sees a negative argument), or the lanes' loop does not vectorise.
+set_source_files_properties(bond_kernel.cc PROPERTIES COMPILE_OPTIONS
+                            "-ffp-contract=off;-fno-math-errno")
 if(OpenMP_CXX_FOUND)
   target_link_libraries(demfem_dem PUBLIC OpenMP::OpenMP_CXX)
 endif()

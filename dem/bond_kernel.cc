@@ -5,6 +5,9 @@
 #endif
 
 #include <algorithm>
+#include <array>
+#include <cstdint>
+#include <cstring>
 #include <stdexcept>
 #include <tuple>
 #include <type_traits>
@@ -56,7 +59,7 @@ struct BondDashpot {
 
 // ---- The two passes ----------------------------------------------------------------------------
 
-// Bonds are taken in blocks of this many: first the block's normals, then its forces.
+// Bonds are taken in blocks of this many, one SIMD lane each (BlockLanes).
 constexpr long bond_block = 16;
 // Spheres are finished in chunks of this many, each right after the bonds it owns.
 constexpr long sphere_chunk = 1024;
@@ -67,8 +70,7 @@ struct BondAxis {
   double length;
 };
 
-inline BondAxis bond_axis(const BondRecord& r, const std::vector<Vec3>& u) {
-  const Vec3 d = r.offset0 + u[std::size_t(r.j)] - u[std::size_t(r.i)];
+inline BondAxis bond_axis(Vec3 d) {
   const double length = norm(d);
   return {(1.0 / length) * d, length};
 }
@@ -84,84 +86,274 @@ void prepare(const UcsModel& model, DemState& state) {
   if constexpr (Rotation::springs) state.bond_moment.resize(nb);
 }
 
+// ---- A block of bonds, lane by lane ------------------------------------------------------------
+
+// A block's values as structure of arrays, one lane per bond, so that the law's arithmetic runs
+// across the lanes in SIMD registers (IEEE +, −, ×, ÷ and √ give the same bits in a lane as in
+// a scalar register; the file is built with -ffp-contract=off, so nothing becomes an FMA).
+struct LaneVec3 {
+  alignas(64) double x[bond_block], y[bond_block], z[bond_block];
+};
+struct LaneSymTensor {
+  alignas(64) double xx[bond_block], yy[bond_block], zz[bond_block];
+  alignas(64) double yz[bond_block], xz[bond_block], xy[bond_block];
+};
+
+inline Vec3 lane(const LaneVec3& a, long k) {
+  return {a.x[k], a.y[k], a.z[k]};
+}
+inline void set_lane(LaneVec3& a, long k, Vec3 v) {
+  a.x[k] = v.x;
+  a.y[k] = v.y;
+  a.z[k] = v.z;
+}
+inline SymTensor lane(const LaneSymTensor& a, long k) {
+  return {a.xx[k], a.yy[k], a.zz[k], a.yz[k], a.xz[k], a.xy[k]};
+}
+inline void set_lane(LaneSymTensor& a, long k, const SymTensor& t) {
+  a.xx[k] = t.xx;
+  a.yy[k] = t.yy;
+  a.zz[k] = t.zz;
+  a.yz[k] = t.yz;
+  a.xz[k] = t.xz;
+  a.xy[k] = t.xy;
+}
+// a where `mask` has all its bits set, b where it has none: a select in the values' bits, which
+// stays in the lanes (a ?: of computed doubles would be a branch, since under the default
+// -ftrapping-math the compiler may not compute the side not taken).
+inline double select(std::uint64_t mask, double a, double b) {
+  std::uint64_t bits_a, bits_b;
+  std::memcpy(&bits_a, &a, sizeof a);
+  std::memcpy(&bits_b, &b, sizeof b);
+  const std::uint64_t bits = (bits_a & mask) | (bits_b & ~mask);
+  double picked;
+  std::memcpy(&picked, &bits, sizeof picked);
+  return picked;
+}
+inline Vec3 select(std::uint64_t mask, Vec3 a, Vec3 b) {
+  return {select(mask, a.x, b.x), select(mask, a.y, b.y), select(mask, a.z, b.z)};
+}
+
+// The loops over a block's lanes vectorise only with the bodies inlined into them, which the
+// many instances of bond_range would otherwise make GCC's inliner give up on: the lanes'
+// functions are always inlined.
+
+// Whether the law has a term beyond the springs (then it reads the lagged stress, or the
+// gradients, and whether the bond gets it).
+template <class Normal, class Tangential>
+constexpr bool has_extra_terms =
+    !(std::is_same_v<Normal, SpringNormal> && std::is_same_v<Tangential, SpringTangential>);
+
+// What a block's bonds read from their two spheres (the only values not in bond order), lane by
+// lane; the rest they read from their records in place.
+struct BlockLanes {
+  LaneVec3 d;            // X_j − X_i
+  LaneVec3 dv;           // v_j − v_i; with rotations, of the contact point (set by lane_force)
+  LaneSymTensor stress;  // the bond's lagged stress: the mean of its two spheres' tensors
+  LaneVec3 omega_i, omega_j;
+  alignas(64) double branch_i[bond_block], branch_j[bond_block];
+  alignas(64) std::uint64_t extra[bond_block];  // all bits set: the law's extra terms apply
+  const std::array<double, 9>* gradient_i[bond_block];
+  const std::array<double, 9>* gradient_j[bond_block];
+  bool active[bond_block];  // the bond's end j is in range
+  // The bonds' current normals and lengths (lane_axes), and the forces lane_force leaves for
+  // the bond's stored forces.
+  LaneVec3 n;
+  alignas(64) double length[bond_block];
+  LaneVec3 tangential_force;
+  alignas(64) double normal_force[bond_block];
+};
+
+// Lane k takes bond b: its two spheres' state. A bond out of range reads nothing of them (a
+// sphere out of range may be being finished by another thread): it gets a unit bond between
+// spheres at rest, without stress, whose results are not used.
+template <class Normal, class Tangential, class Extra, class Rotation>
+[[gnu::always_inline]] inline void gather_lane(const UcsModel& model, const DemState& state,
+                                               BlockLanes& lanes, long k, long b, bool active) {
+  static const std::array<double, 9> no_gradient{};
+  const BondRecord& r = model.bond_records[std::size_t(b)];
+  const std::size_t i = std::size_t(r.i), j = std::size_t(r.j);
+  lanes.active[k] = active;
+  if (!active) {
+    set_lane(lanes.d, k, {1.0, 0.0, 0.0});
+    set_lane(lanes.dv, k, {});
+    set_lane(lanes.stress, k, {});
+    lanes.extra[k] = 0;
+    lanes.gradient_i[k] = lanes.gradient_j[k] = &no_gradient;
+    if constexpr (Rotation::on) {
+      set_lane(lanes.omega_i, k, {});
+      set_lane(lanes.omega_j, k, {});
+      lanes.branch_i[k] = lanes.branch_j[k] = 0.0;
+    }
+    return;
+  }
+  set_lane(lanes.d, k, r.offset0 + state.u[j] - state.u[i]);
+  set_lane(lanes.dv, k, state.v[j] - state.v[i]);
+  if constexpr (has_extra_terms<Normal, Tangential>) {
+    set_lane(lanes.stress, k, 0.5 * (state.stress[i] + state.stress[j]));
+    lanes.extra[k] = Extra::applies(model.skin[i], model.skin[j]) ? ~std::uint64_t(0) : 0;
+  }
+  if constexpr (Tangential::needs_gradients) {
+    lanes.gradient_i[k] = &state.gradient[i];
+    lanes.gradient_j[k] = &state.gradient[j];
+  }
+  if constexpr (Rotation::on) {
+    set_lane(lanes.omega_i, k, state.omega[i]);
+    set_lane(lanes.omega_j, k, state.omega[j]);
+    lanes.branch_i[k] = model.branch_i[std::size_t(b)];
+    lanes.branch_j[k] = model.branch_j[std::size_t(b)];
+  }
+}
+
+// Every lane's normal and length, before any force: the block's square roots and divisions do
+// not depend on one another, so they overlap instead of each force waiting on its own.
+[[gnu::always_inline]] inline void lane_axes(BlockLanes& lanes) {
+  for (long k = 0; k < bond_block; ++k) {
+    const BondAxis axis = bond_axis(lane(lanes.d, k));
+    set_lane(lanes.n, k, axis.n);
+    lanes.length[k] = axis.length;
+  }
+}
+
+// Lane k's bond (record r): its δ_t (read and written in place), its force on i and its
+// normal (`result`), with no branch: both laws are evaluated and the lane's own is selected, so
+// that a loop over the lanes runs across them.
+template <class Normal, class Tangential, class Rotation>
+[[gnu::always_inline]] inline void lane_force(BlockLanes& lanes, long k, const BondRecord& r,
+                                              Vec3& shear_displacement,
+                                              DemState::BondResult& result, double nu, double G,
+                                              double dt) {
+  BondState s;
+  s.n = lane(lanes.n, k);
+  s.indentation = r.initial_length - lanes.length[k];
+  s.area = r.area;
+  s.kn = r.kn;
+  s.kt = r.kt;
+  s.nu = nu;
+  s.G = G;
+  constexpr bool extra_terms = has_extra_terms<Normal, Tangential>;
+  if constexpr (extra_terms) s.stress = lane(lanes.stress, k);
+  const std::uint64_t extra = extra_terms ? lanes.extra[k] : 0;
+  const double fn = select(extra, Normal::force(s), SpringNormal::force(s));
+
+  // Relative velocity of the contact point (j relative to i).
+  Vec3 dv = lane(lanes.dv, k);
+  if constexpr (Rotation::on) {
+    const double li = lanes.branch_i[k], lj = lanes.branch_j[k];
+    dv += cross(lane(lanes.omega_j, k), -lj * s.n) - cross(lane(lanes.omega_i, k), li * s.n);
+    set_lane(lanes.dv, k, dv);
+  }
+  s.previous_shear = shear_displacement;
+  Vec3 shear = s.previous_shear;
+  shear -= dot(shear, s.n) * s.n;  // keep δ_t in the rotating tangent plane
+  shear += dt * (dv - dot(dv, s.n) * s.n);
+  s.shear = shear;
+  if constexpr (Tangential::needs_gradients) {
+    s.gradient_i = lanes.gradient_i[k];
+    s.gradient_j = lanes.gradient_j[k];
+  }
+  const Vec3 ft = select(extra, Tangential::force(s), SpringTangential::force(s));
+
+  shear_displacement = shear;
+  result = {ft - fn * s.n, s.n};  // force on i (−this on j), current normal
+  set_lane(lanes.tangential_force, k, ft);
+  lanes.normal_force[k] = fn;
+}
+
+// What bond b (lane k) stores besides its force: the forces themselves, the dashpot's force and
+// the rotational springs' moment.
+template <class Rotation, class Dashpot>
+void finish_bond(const UcsModel& model, DemState& state, const BlockLanes& lanes, long k, long b,
+                 double dt, bool store) {
+  const std::size_t bond = std::size_t(b);
+  const Vec3 n = state.bond_result[bond].normal;
+  if (store) {
+    state.normal_force[bond] = lanes.normal_force[k];
+    state.tangential_force[bond] = lane(lanes.tangential_force, k);
+  }
+  if constexpr (Dashpot::on) {
+    // On i, against the relative velocity of i with respect to j.
+    const Vec3 dv = lane(lanes.dv, k);
+    const double dvn = dot(dv, n);
+    state.damping_force[bond] =
+        model.dashpot_normal[bond] * dvn * n + model.dashpot_tangential[bond] * (dv - dvn * n);
+  }
+  if constexpr (Rotation::springs) {
+    // Relative rotation of j with respect to i, accumulated; split into torsion (along n) and
+    // bending (across n), each resisted by its spring. The moment on i (−this on j).
+    const Vec3 spin = lane(lanes.omega_j, k) - lane(lanes.omega_i, k);
+    Vec3& theta = state.bond_rotation[bond];
+    theta += dt * spin;
+    const Vec3 torsion = dot(theta, n) * n;
+    Vec3& moment = state.bond_moment[bond];
+    moment =
+        model.bending_stiffness[bond] * (theta - torsion) + model.torsion_stiffness[bond] * torsion;
+    if constexpr (Dashpot::on) {
+      const Vec3 twist = dot(spin, n) * n;
+      moment += model.dashpot_bending[bond] * (spin - twist) + model.dashpot_torsion[bond] * twist;
+    }
+  }
+}
+
 // The bonds b in [first, last) whose end j lies in [j_begin, j_end): each bond's force from its
-// two spheres' state; every write is the bond's own. A block's square roots and divisions (its
-// normals) come first: they do not depend on one another, so they overlap instead of each
-// bond's force waiting on its own.
+// two spheres' state; every write is the bond's own. Block by block: gather what the block's
+// bonds read from their spheres, then compute all sixteen lanes in one loop (a block with a
+// bond out of range, or short, bond by bond).
+template <class Normal, class Tangential, class Extra, class Rotation, class Dashpot>
+[[gnu::always_inline]] inline void bond_range_in_lanes(const UcsModel& model, DemState& state,
+                                                       double dt, bool store_bond_forces,
+                                                       long first_bond, long last_bond, int j_begin,
+                                                       int j_end) {
+  const double nu = model.material.nu;
+  const double G = shear_modulus(model.material.E, nu);
+  const bool store = store_bond_forces || Rotation::on;  // the moments need the tangential forces
+  const bool finish = store || Dashpot::on || Rotation::springs;
+  BlockLanes lanes;
+  for (long first = first_bond; first < last_bond; first += bond_block) {
+    const long count = std::min(bond_block, last_bond - first);
+    const BondRecord* __restrict records = model.bond_records.data() + first;
+    Vec3* __restrict shear = state.shear_displacement.data() + first;
+    DemState::BondResult* __restrict results = state.bond_result.data() + first;
+    bool all = count == bond_block;
+    for (long k = 0; k < count; ++k) {
+      const bool active = records[k].j >= j_begin && records[k].j < j_end;
+      gather_lane<Normal, Tangential, Extra, Rotation>(model, state, lanes, k, first + k, active);
+      all = all && active;
+    }
+    lane_axes(lanes);
+    if (all) {
+      for (long k = 0; k < bond_block; ++k)
+        lane_force<Normal, Tangential, Rotation>(lanes, k, records[k], shear[k], results[k], nu, G,
+                                                 dt);
+    } else {
+      for (long k = 0; k < count; ++k)
+        if (lanes.active[k])
+          lane_force<Normal, Tangential, Rotation>(lanes, k, records[k], shear[k], results[k], nu,
+                                                   G, dt);
+    }
+    if (finish)
+      for (long k = 0; k < count; ++k)
+        if (lanes.active[k])
+          finish_bond<Rotation, Dashpot>(model, state, lanes, k, first + k, dt, store);
+  }
+}
+
+// bond_range_in_lanes for any x86-64 (SSE2: two lanes a register) and, on a processor that has
+// them, with AVX2's four. Both give the same bits: AVX2 brings no FMA (and the file is built
+// with -ffp-contract=off), and the lanes' operations are IEEE's in either.
 template <class Normal, class Tangential, class Extra, class Rotation, class Dashpot>
 void bond_range(const UcsModel& model, DemState& state, double dt, bool store_bond_forces,
                 long first_bond, long last_bond, int j_begin, int j_end) {
-  const double nu = model.material.nu;
-  const double G = shear_modulus(model.material.E, nu);
-  const BondRecord* records = model.bond_records.data();
-  const bool store = store_bond_forces || Rotation::on;  // the moments need the tangential forces
-  for (long first = first_bond; first < last_bond; first += bond_block) {
-    const long last = std::min(last_bond, first + bond_block);
-    BondAxis axis[bond_block];
-    for (long b = first; b < last; ++b) axis[b - first] = bond_axis(records[b], state.u);
-    for (long b = first; b < last; ++b) {
-      const BondRecord& r = records[b];
-      const int i = r.i, j = r.j;
-      if (j < j_begin || j >= j_end) continue;
-      BondState s;
-      s.n = axis[b - first].n;
-      s.indentation = r.initial_length - axis[b - first].length;
-      s.area = r.area;
-      s.kn = r.kn;
-      s.kt = r.kt;
-      s.nu = nu;
-      s.G = G;
-      s.stress = 0.5 * (state.stress[i] + state.stress[j]);
-      const bool extra = Extra::applies(model.skin[i], model.skin[j]);
+  bond_range_in_lanes<Normal, Tangential, Extra, Rotation, Dashpot>(
+      model, state, dt, store_bond_forces, first_bond, last_bond, j_begin, j_end);
+}
 
-      const double fn = extra ? Normal::force(s) : SpringNormal::force(s);
-
-      // Relative velocity of the contact point (j relative to i).
-      Vec3 dv = state.v[j] - state.v[i];
-      if constexpr (Rotation::on) {
-        const double li = model.branch_i[b], lj = model.branch_j[b];
-        dv += cross(state.omega[j], -lj * s.n) - cross(state.omega[i], li * s.n);
-      }
-      s.previous_shear = state.shear_displacement[b];
-      Vec3 shear = s.previous_shear;
-      shear -= dot(shear, s.n) * s.n;  // keep δ_t in the rotating tangent plane
-      shear += dt * (dv - dot(dv, s.n) * s.n);
-      state.shear_displacement[b] = shear;
-      s.shear = shear;
-      if constexpr (Tangential::needs_gradients) {
-        s.gradient_i = &state.gradient[std::size_t(i)];
-        s.gradient_j = &state.gradient[std::size_t(j)];
-      }
-      const Vec3 ft = extra ? Tangential::force(s) : SpringTangential::force(s);
-
-      if (store) {
-        state.normal_force[b] = fn;
-        state.tangential_force[b] = ft;
-      }
-      state.bond_result[b] = {ft - fn * s.n, s.n};  // force on i (−this on j), current normal
-      if constexpr (Dashpot::on) {
-        // On i, against the relative velocity of i with respect to j.
-        const double dvn = dot(dv, s.n);
-        state.damping_force[b] =
-            model.dashpot_normal[b] * dvn * s.n + model.dashpot_tangential[b] * (dv - dvn * s.n);
-      }
-      if constexpr (Rotation::springs) {
-        // Relative rotation of j with respect to i, accumulated; split into torsion (along n)
-        // and bending (across n), each resisted by its spring. The moment on i (−this on j).
-        const Vec3 spin = state.omega[j] - state.omega[i];
-        Vec3& theta = state.bond_rotation[b];
-        theta += dt * spin;
-        const Vec3 torsion = dot(theta, s.n) * s.n;
-        state.bond_moment[b] =
-            model.bending_stiffness[b] * (theta - torsion) + model.torsion_stiffness[b] * torsion;
-        if constexpr (Dashpot::on) {
-          const Vec3 twist = dot(spin, s.n) * s.n;
-          state.bond_moment[b] +=
-              model.dashpot_bending[b] * (spin - twist) + model.dashpot_torsion[b] * twist;
-        }
-      }
-    }
-  }
+template <class Normal, class Tangential, class Extra, class Rotation, class Dashpot>
+[[gnu::target("avx2")]] void bond_range_avx2(const UcsModel& model, DemState& state, double dt,
+                                             bool store_bond_forces, long first_bond,
+                                             long last_bond, int j_begin, int j_end) {
+  bond_range_in_lanes<Normal, Tangential, Extra, Rotation, Dashpot>(
+      model, state, dt, store_bond_forces, first_bond, last_bond, j_begin, j_end);
 }
 
 // Spheres [first, last): each gathers its bonds in the fixed order of its bond list. Nothing is
@@ -254,12 +446,19 @@ int rotation_index(const ModelOptions& o) {
 
 }  // namespace
 
-BondKernel resolve_bond_kernel(const ModelOptions& o) {
+bool processor_has_avx2() {
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx2");
+}
+
+BondKernel resolve_bond_kernel(const ModelOptions& o, bool allow_avx2) {
   if (o.shear_source == ModelOptions::ShearSource::strain && o.shear_clip != ShearClip::none)
     throw std::invalid_argument("a shear clip bounds the stress source's correction only");
   if (o.rotational_spring_factor > 0 && !o.law.rotations)
     throw std::invalid_argument("rotational springs need rotational degrees of freedom");
   BondKernel k;
+  const bool avx2 = allow_avx2 && processor_has_avx2();
+  k.lanes = avx2 ? "avx2" : "sse2";
   const int extra = o.skin_extra_terms ? 0 : 1, dashpot = o.bond_damping_ratio > 0 ? 1 : 0;
   const int symmetrisation = o.symmetrisation == Symmetrisation::max_magnitude ? 1 : 0;
   // Each level picks one component and records its name; the innermost returns the instance.
@@ -281,7 +480,8 @@ BondKernel resolve_bond_kernel(const ModelOptions& o) {
                   return choose<NoDashpot, BondDashpot>(dashpot, [&](auto damp) {
                     using D = typename decltype(damp)::type;
                     k.dashpot = D::name;
-                    return BondRange(&bond_range<N, T, S, R, D>);
+                    return avx2 ? BondRange(&bond_range_avx2<N, T, S, R, D>)
+                                : BondRange(&bond_range<N, T, S, R, D>);
                   });
                 });
           });

@@ -26,10 +26,14 @@ struct BondKernel {
   void (*sphere_range)(const UcsModel&, DemState&, long first, long last) = nullptr;
   // The component of each kind, by its scene name (recorded in summary.json).
   std::string normal, tangential, skin_terms, symmetrisation, rotation, dashpot;
+  // The bond pass's SIMD instructions: "avx2" where the processor has them (and allowed),
+  // else "sse2" (any x86-64). The same bits either way.
+  std::string lanes;
 };
 
-// Throws std::invalid_argument for a combination the kernel cannot run.
-BondKernel resolve_bond_kernel(const ModelOptions& options);
+// Throws std::invalid_argument for a combination the kernel cannot run. allow_avx2 = false
+// keeps the bond pass on SSE2 even where the processor has AVX2 (tests compare the two).
+BondKernel resolve_bond_kernel(const ModelOptions& options, bool allow_avx2 = true);
 
 // The order the kernel visits bonds in. With the bonds in BondList's order (i < j, sorted by i)
 // each sphere owns the bonds of which it is end i, a contiguous range; a sphere is finished once

@@ -167,17 +167,47 @@ TEST(KernelSchedule, ChunksGiveTheBitsOfAllBondsThenAllSpheres) {
 }
 
 TEST(KernelBaseline, SameBitsAsTheKernelBeforeIssue19) {
-  for (const bool improved : {false, true}) {
-    ModelOptions o;
-    o.law.poisson_term = o.law.shear_term = improved;
-    const UcsModel m = disturbed_model(o);
-    const DemState now =
-        evaluated(m, 12, [&](DemState& s, bool store) { evaluate_bond_forces(m, s, 1e-6, store); });
-    BaselineScratch scratch;
-    const DemState before = evaluated(m, 12, [&](DemState& s, bool store) {
-      baseline_evaluate_bond_forces(m, s, scratch, 1e-6, store);
-    });
-    EXPECT_GT(m.bonds.size(), 1000u);
-    EXPECT_EQ(differing(m, now, before), 0) << (improved ? "improved" : "standard");
+  for (const bool improved : {false, true})
+    for (const bool allow_avx2 : {true, false}) {
+      ModelOptions o;
+      o.law.poisson_term = o.law.shear_term = improved;
+      UcsModel m = disturbed_model(o);
+      m.kernel = resolve_bond_kernel(o, allow_avx2);
+      const DemState now = evaluated(
+          m, 12, [&](DemState& s, bool store) { evaluate_bond_forces(m, s, 1e-6, store); });
+      BaselineScratch scratch;
+      const DemState before = evaluated(m, 12, [&](DemState& s, bool store) {
+        baseline_evaluate_bond_forces(m, s, scratch, 1e-6, store);
+      });
+      EXPECT_GT(m.bonds.size(), 1000u);
+      EXPECT_EQ(differing(m, now, before), 0)
+          << (improved ? "improved" : "standard") << ", " << m.kernel.lanes << " lanes";
+    }
+}
+
+// The bond pass in AVX2's lanes and in SSE2's, for every law component (on a processor without
+// AVX2 both are SSE2's, and this compares the kernel with itself).
+TEST(KernelLanes, Avx2AndSse2GiveTheSameBits) {
+  std::vector<ModelOptions> variants(6);
+  variants[1].law.poisson_term = variants[1].law.shear_term = false;
+  variants[2].shear_clip = ShearClip::norm;
+  variants[3].law.rotations = true;
+  variants[3].rotational_spring_factor = 1.0;
+  variants[3].bond_damping_ratio = 0.1;
+  variants[4].skin_extra_terms = false;
+  variants[4].shear_clip = ShearClip::component;
+  variants[5].shear_source = ModelOptions::ShearSource::strain;
+  variants[5].law.rotations = true;
+  for (std::size_t v = 0; v < variants.size(); ++v) {
+    UcsModel avx2 = disturbed_model(variants[v]);
+    UcsModel sse2 = avx2;
+    sse2.kernel = resolve_bond_kernel(variants[v], false);
+    EXPECT_EQ(sse2.kernel.lanes, "sse2");
+    const auto run = [](const UcsModel& m) {
+      return evaluated(m, 12,
+                       [&](DemState& s, bool store) { evaluate_bond_forces(m, s, 1e-6, store); });
+    };
+    EXPECT_EQ(differing(avx2, run(avx2), run(sse2)), 0)
+        << "variant " << v << ", " << avx2.kernel.lanes << " against sse2";
   }
 }
