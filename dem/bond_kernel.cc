@@ -444,12 +444,18 @@ int rotation_index(const ModelOptions& o) {
   return !o.law.rotations ? 0 : o.rotational_spring_factor > 0 ? 2 : 1;
 }
 
-}  // namespace
-
 bool processor_has_avx2() {
   __builtin_cpu_init();
   return __builtin_cpu_supports("avx2");
 }
+
+// The tangential components whose lanes vectorise (the others branch per bond or call out):
+// only they get an AVX2 instance.
+template <class Tangential>
+constexpr bool vectorises_in_lanes =
+    std::is_same_v<Tangential, SpringTangential> || std::is_same_v<Tangential, StressShear>;
+
+}  // namespace
 
 BondKernel resolve_bond_kernel(const ModelOptions& o, bool allow_avx2) {
   if (o.shear_source == ModelOptions::ShearSource::strain && o.shear_clip != ShearClip::none)
@@ -458,7 +464,7 @@ BondKernel resolve_bond_kernel(const ModelOptions& o, bool allow_avx2) {
     throw std::invalid_argument("rotational springs need rotational degrees of freedom");
   BondKernel k;
   const bool avx2 = allow_avx2 && processor_has_avx2();
-  k.lanes = avx2 ? "avx2" : "sse2";
+  k.lanes = "sse2";
   const int extra = o.skin_extra_terms ? 0 : 1, dashpot = o.bond_damping_ratio > 0 ? 1 : 0;
   const int symmetrisation = o.symmetrisation == Symmetrisation::max_magnitude ? 1 : 0;
   // Each level picks one component and records its name; the innermost returns the instance.
@@ -480,8 +486,13 @@ BondKernel resolve_bond_kernel(const ModelOptions& o, bool allow_avx2) {
                   return choose<NoDashpot, BondDashpot>(dashpot, [&](auto damp) {
                     using D = typename decltype(damp)::type;
                     k.dashpot = D::name;
-                    return avx2 ? BondRange(&bond_range_avx2<N, T, S, R, D>)
-                                : BondRange(&bond_range<N, T, S, R, D>);
+                    if constexpr (vectorises_in_lanes<T>) {
+                      if (avx2) {
+                        k.lanes = "avx2";
+                        return BondRange(&bond_range_avx2<N, T, S, R, D>);
+                      }
+                    }
+                    return BondRange(&bond_range<N, T, S, R, D>);
                   });
                 });
           });

@@ -26,8 +26,8 @@ struct BondKernel {
   void (*sphere_range)(const UcsModel&, DemState&, long first, long last) = nullptr;
   // The component of each kind, by its scene name (recorded in summary.json).
   std::string normal, tangential, skin_terms, symmetrisation, rotation, dashpot;
-  // The bond pass's SIMD instructions: "avx2" where the processor has them (and allowed),
-  // else "sse2" (any x86-64). The same bits either way.
+  // The SIMD instructions the bond pass runs: "avx2" where the processor has them, they are
+  // allowed and the law's lanes vectorise, else "sse2" (any x86-64). The same bits either way.
   std::string lanes;
 };
 
