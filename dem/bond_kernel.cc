@@ -144,6 +144,10 @@ template <class Normal, class Tangential>
 constexpr bool has_extra_terms =
     !(std::is_same_v<Normal, SpringNormal> && std::is_same_v<Tangential, SpringTangential>);
 
+// Whether each bond needs its own mask of where the extra terms apply (not if they apply to all).
+template <class Extra>
+constexpr bool extra_terms_by_bond = !std::is_same_v<Extra, ExtraTermsEverywhere>;
+
 // What a block's bonds read from their two spheres (the only values not in bond order), lane by
 // lane; the rest they read from their records in place.
 struct BlockLanes {
@@ -191,7 +195,8 @@ template <class Normal, class Tangential, class Extra, class Rotation>
   set_lane(lanes.dv, k, state.v[j] - state.v[i]);
   if constexpr (has_extra_terms<Normal, Tangential>) {
     set_lane(lanes.stress, k, 0.5 * (state.stress[i] + state.stress[j]));
-    lanes.extra[k] = Extra::applies(model.skin[i], model.skin[j]) ? ~std::uint64_t(0) : 0;
+    if constexpr (extra_terms_by_bond<Extra>)
+      lanes.extra[k] = Extra::applies(model.skin[i], model.skin[j]) ? ~std::uint64_t(0) : 0;
   }
   if constexpr (Tangential::needs_gradients) {
     lanes.gradient_i[k] = &state.gradient[i];
@@ -218,7 +223,7 @@ template <class Normal, class Tangential, class Extra, class Rotation>
 // Lane k's bond (record r): its δ_t (read and written in place), its force on i and its
 // normal (`result`), with no branch: both laws are evaluated and the lane's own is selected, so
 // that a loop over the lanes runs across them.
-template <class Normal, class Tangential, class Rotation>
+template <class Normal, class Tangential, class Extra, class Rotation>
 [[gnu::always_inline]] inline void lane_force(BlockLanes& lanes, long k, const BondRecord& r,
                                               Vec3& shear_displacement,
                                               DemState::BondResult& result, double nu, double G,
@@ -233,7 +238,9 @@ template <class Normal, class Tangential, class Rotation>
   s.G = G;
   constexpr bool extra_terms = has_extra_terms<Normal, Tangential>;
   if constexpr (extra_terms) s.stress = lane(lanes.stress, k);
-  const std::uint64_t extra = extra_terms ? lanes.extra[k] : 0;
+  const std::uint64_t extra = !extra_terms                  ? 0
+                              : !extra_terms_by_bond<Extra> ? ~std::uint64_t(0)
+                                                            : lanes.extra[k];
   const double fn = select(extra, Normal::force(s), SpringNormal::force(s));
 
   // Relative velocity of the contact point (j relative to i).
@@ -323,13 +330,13 @@ template <class Normal, class Tangential, class Extra, class Rotation, class Das
     lane_axes(lanes);
     if (all) {
       for (long k = 0; k < bond_block; ++k)
-        lane_force<Normal, Tangential, Rotation>(lanes, k, records[k], shear[k], results[k], nu, G,
-                                                 dt);
+        lane_force<Normal, Tangential, Extra, Rotation>(lanes, k, records[k], shear[k], results[k],
+                                                        nu, G, dt);
     } else {
       for (long k = 0; k < count; ++k)
         if (lanes.active[k])
-          lane_force<Normal, Tangential, Rotation>(lanes, k, records[k], shear[k], results[k], nu,
-                                                   G, dt);
+          lane_force<Normal, Tangential, Extra, Rotation>(lanes, k, records[k], shear[k],
+                                                          results[k], nu, G, dt);
     }
     if (finish)
       for (long k = 0; k < count; ++k)
