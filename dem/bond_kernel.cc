@@ -168,15 +168,14 @@ struct BlockLanes {
   alignas(64) double normal_force[bond_block];
 };
 
-// Lane k takes bond b: its two spheres' state. A bond out of range reads nothing of them (a
-// sphere out of range may be being finished by another thread): it gets a unit bond between
-// spheres at rest, without stress, whose results are not used.
+// Lane k takes bond b: its two spheres' state. An idle lane (a bond out of range, or none past
+// a short block's end) reads nothing (a sphere out of range may be being finished by another
+// thread): it gets a unit bond between spheres at rest, without stress, whose results are not
+// used.
 template <class Normal, class Tangential, class Extra, class Rotation>
 [[gnu::always_inline]] inline void gather_lane(const UcsModel& model, const DemState& state,
                                                BlockLanes& lanes, long k, long b, bool active) {
   static const std::array<double, 9> no_gradient{};
-  const BondRecord& r = model.bond_records[std::size_t(b)];
-  const std::size_t i = std::size_t(r.i), j = std::size_t(r.j);
   lanes.active[k] = active;
   if (!active) {
     set_lane(lanes.d, k, {1.0, 0.0, 0.0});
@@ -191,6 +190,8 @@ template <class Normal, class Tangential, class Extra, class Rotation>
     }
     return;
   }
+  const BondRecord& r = model.bond_records[std::size_t(b)];
+  const std::size_t i = std::size_t(r.i), j = std::size_t(r.j);
   set_lane(lanes.d, k, r.offset0 + state.u[j] - state.u[i]);
   set_lane(lanes.dv, k, state.v[j] - state.v[i]);
   if constexpr (has_extra_terms<Normal, Tangential>) {
@@ -321,9 +322,9 @@ template <class Normal, class Tangential, class Extra, class Rotation, class Das
     const BondRecord* __restrict records = model.bond_records.data() + first;
     Vec3* __restrict shear = state.shear_displacement.data() + first;
     DemState::BondResult* __restrict results = state.bond_result.data() + first;
-    bool all = count == bond_block;
-    for (long k = 0; k < count; ++k) {
-      const bool active = records[k].j >= j_begin && records[k].j < j_end;
+    bool all = true;
+    for (long k = 0; k < bond_block; ++k) {  // a short block's last lanes are idle
+      const bool active = k < count && records[k].j >= j_begin && records[k].j < j_end;
       gather_lane<Normal, Tangential, Extra, Rotation>(model, state, lanes, k, first + k, active);
       all = all && active;
     }
