@@ -356,6 +356,14 @@ void bond_range(const UcsModel& model, DemState& state, double dt, bool store_bo
       model, state, dt, store_bond_forces, first_bond, last_bond, j_begin, j_end);
 }
 
+// An AVX2 instance only where the compiler can target it (x86); elsewhere the portable lanes.
+#if defined(__x86_64__) || defined(__i386__)
+#define DEMFEM_KERNEL_AVX2 1
+#else
+#define DEMFEM_KERNEL_AVX2 0
+#endif
+
+#if DEMFEM_KERNEL_AVX2
 template <class Normal, class Tangential, class Extra, class Rotation, class Dashpot>
 [[gnu::target("avx2")]] void bond_range_avx2(const UcsModel& model, DemState& state, double dt,
                                              bool store_bond_forces, long first_bond,
@@ -363,6 +371,7 @@ template <class Normal, class Tangential, class Extra, class Rotation, class Das
   bond_range_in_lanes<Normal, Tangential, Extra, Rotation, Dashpot>(
       model, state, dt, store_bond_forces, first_bond, last_bond, j_begin, j_end);
 }
+#endif
 
 // Spheres [first, last): each gathers its bonds in the fixed order of its bond list. Nothing is
 // scattered, so the sums are the same, bit for bit, for any number of threads. l_i = li n,
@@ -453,8 +462,12 @@ int rotation_index(const ModelOptions& o) {
 }
 
 bool processor_has_avx2() {
+#if DEMFEM_KERNEL_AVX2
   __builtin_cpu_init();
   return __builtin_cpu_supports("avx2");
+#else
+  return false;
+#endif
 }
 
 // The tangential components whose lanes vectorise (the others branch per bond or call out):
@@ -471,8 +484,8 @@ BondKernel resolve_bond_kernel(const ModelOptions& o, bool allow_avx2) {
   if (o.rotational_spring_factor > 0 && !o.law.rotations)
     throw std::invalid_argument("rotational springs need rotational degrees of freedom");
   BondKernel k;
-  const bool avx2 = allow_avx2 && processor_has_avx2();
-  k.lanes = "sse2";
+  [[maybe_unused]] const bool avx2 = allow_avx2 && processor_has_avx2();
+  k.lanes = DEMFEM_KERNEL_AVX2 ? "sse2" : "portable";
   const int extra = o.skin_extra_terms ? 0 : 1, dashpot = o.bond_damping_ratio > 0 ? 1 : 0;
   const int symmetrisation = o.symmetrisation == Symmetrisation::max_magnitude ? 1 : 0;
   // Each level picks one component and records its name; the innermost returns the instance.
@@ -494,12 +507,14 @@ BondKernel resolve_bond_kernel(const ModelOptions& o, bool allow_avx2) {
                   return choose<NoDashpot, BondDashpot>(dashpot, [&](auto damp) {
                     using D = typename decltype(damp)::type;
                     k.dashpot = D::name;
+#if DEMFEM_KERNEL_AVX2
                     if constexpr (vectorises_in_lanes<T>) {
                       if (avx2) {
                         k.lanes = "avx2";
                         return BondRange(&bond_range_avx2<N, T, S, R, D>);
                       }
                     }
+#endif
                     return BondRange(&bond_range<N, T, S, R, D>);
                   });
                 });

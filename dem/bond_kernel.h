@@ -27,7 +27,8 @@ struct BondKernel {
   // The component of each kind, by its scene name (recorded in summary.json).
   std::string normal, tangential, skin_terms, symmetrisation, rotation, dashpot;
   // The SIMD instructions the bond pass runs: "avx2" where the processor has them, they are
-  // allowed and the law's lanes vectorise, else "sse2" (any x86-64). The same bits either way.
+  // allowed and the law's lanes vectorise, else "sse2" (any x86-64; "portable" off x86). The
+  // same bits either way.
   std::string lanes;
 };
 
