@@ -70,7 +70,10 @@ FIGURES = ["E_macro", "nu_diagonal", "nu_bonds", "nu_faces", "steps", "stable", 
            "E_interior", "nu_interior"]
 
 
-def compare(name, path, ranks_list=(2,)):
+def against_serial(name, path, ranks_list):
+    """Runs the scene on 1 rank, then on each of ranks_list; yields (ranks, serial summary,
+    its output, N-rank summary, its output) for each N-rank run that ended, having checked
+    that both ended and recorded their dem.ranks."""
     p1, out1 = run(path, 1, "serial")
     check(f"{name}: the serial run ends", p1.returncode == 0, p1.stderr.strip()[-300:])
     if p1.returncode != 0:
@@ -84,6 +87,11 @@ def compare(name, path, ranks_list=(2,)):
             continue
         dem = json.load(open(os.path.join(out, "summary.json")))["dem"]
         check(f"{name}: dem.ranks is {ranks}", dem.get("ranks") == ranks, str(dem.get("ranks")))
+        yield ranks, serial, out1, dem, out
+
+
+def compare(name, path, ranks_list=(2,)):
+    for ranks, serial, out1, dem, out in against_serial(name, path, ranks_list):
         owned = dem.get("ranks_owned_spheres", [])
         check(f"{name}: every sphere owned once on {ranks} ranks",
               sum(owned) == len(h5py.File(os.path.join(out1, "dem.h5"))["spheres/radius"]),
@@ -147,28 +155,19 @@ def close_files(a, b, tolerance):
     return ""
 
 
+def close_figures(a, b, tolerance):
+    """Both null, or both numbers within `tolerance` of a relative to each other."""
+    return a is None and b is None or (
+        a is not None and b is not None and abs(a - b) <= tolerance * abs(a))
+
+
 def compare_static(name, path, ranks_list=(2,)):
-    p1, out1 = run(path, 1, "serial")
-    check(f"{name}: the serial run ends", p1.returncode == 0, p1.stderr.strip()[-300:])
-    if p1.returncode != 0:
-        return
-    serial = json.load(open(os.path.join(out1, "summary.json")))["dem"]
-    check(f"{name}: serial dem.ranks is 1", serial.get("ranks") == 1, str(serial.get("ranks")))
-    for ranks in ranks_list:
-        p, out = run(path, ranks, f"np{ranks}")
-        check(f"{name}: {ranks} ranks end", p.returncode == 0, p.stderr.strip()[-300:])
-        if p.returncode != 0:
-            continue
-        dem = json.load(open(os.path.join(out, "summary.json")))["dem"]
-        check(f"{name}: dem.ranks is {ranks}", dem.get("ranks") == ranks, str(dem.get("ranks")))
+    for ranks, serial, out1, dem, out in against_serial(name, path, ranks_list):
         check(f"{name}: converged on {ranks} ranks", dem.get("converged") is True,
               str(dem.get("static_residual")))
         # GMRES stops at a relative residual of 1e-10, each spring solve at 1e-12.
-        def close(a, b):
-            return a is None and b is None or (
-                a is not None and b is not None and abs(a - b) <= 1e-8 * abs(a))
         far = [f"{k} {serial.get(k)!r} vs {dem.get(k)!r}" for k in STATIC_FIGURES
-               if not close(serial.get(k), dem.get(k))]
+               if not close_figures(serial.get(k), dem.get(k), 1e-8)]
         check(f"{name}: {ranks} ranks give the serial figures to 1e-8", not far, ", ".join(far))
         why = close_files(os.path.join(out1, "dem.h5"), os.path.join(out, "dem.h5"), 1e-7)
         check(f"{name}: dem.h5 written by {ranks} ranks equals the serial file to 1e-7", not why,
