@@ -638,6 +638,10 @@ std::string solve_static(const RunContext& ctx, const dem::UcsModel& model, dem:
   so.gain = s.dem.static_gain == "always"  ? dem::GainEstimate::always
             : s.dem.static_gain == "never" ? dem::GainEstimate::never
                                            : dem::GainEstimate::automatic;
+  so.krylov = s.dem.static_krylov == "fixed_point" ? dem::StaticKrylov::fixed_point
+              : s.dem.static_krylov == "flexible"  ? dem::StaticKrylov::flexible
+                                                   : dem::StaticKrylov::automatic;
+  so.preconditioner_tolerance = s.dem.static_preconditioner_tolerance;
   so.spectrum = int(s.dem.spectrum);
   // On several ranks ML's spring solves spread over them, each rank owning the rows of its
   // Morton part; the fixed-point iteration around them runs whole on every rank

@@ -338,6 +338,12 @@ Scene parse_scene(const nlohmann::json& json, const std::string& source_path) {
     d.static_spring_solver =
         r.choice("static_spring_solver", {"auto", "direct", "multigrid", "ml"}, "auto");
     d.static_gain = r.choice("static_gain", {"auto", "always", "never"}, "auto");
+    d.static_krylov = r.choice("static_krylov", {"auto", "flexible", "fixed_point"}, "auto");
+    d.static_preconditioner_tolerance = r.number("static_preconditioner_tolerance", 1e-1);
+    JsonReader::require(
+        d.static_preconditioner_tolerance > 0 && d.static_preconditioner_tolerance < 1,
+        r.key_path("static_preconditioner_tolerance"),
+        "must be in (0, 1), got " + format_value(d.static_preconditioner_tolerance));
     d.spectrum = r.integer("spectrum", 0);
     JsonReader::require(d.spectrum >= 0 && d.spectrum <= 50, r.key_path("spectrum"),
                         "must be in [0, 50], got " + std::to_string(d.spectrum));

@@ -61,8 +61,10 @@ struct Scene {
     std::string solver = "explicit";  // explicit | static
     double static_tolerance = 1e-10;  // static: GMRES relative residual
     long static_max_iterations = 2000;
-    std::string static_spring_solver = "auto";  // auto | direct | multigrid | ml
-    std::string static_gain = "auto";           // auto | always | never
+    std::string static_spring_solver = "auto";      // auto | direct | multigrid | ml
+    std::string static_gain = "auto";               // auto | always | never
+    std::string static_krylov = "auto";             // auto | flexible | fixed_point
+    double static_preconditioner_tolerance = 1e-1;  // flexible: spring solves' tolerance
     long spectrum = 0;            // leading eigenvalues of the lagged update / explicit step
     long spectrum_steps = 200;    // explicit: steps per application of the step operator
     std::string mass = "sphere";  // sphere | representative

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <string>
 
 namespace demfem::dem {
 
@@ -232,6 +233,122 @@ void symmetrise(RowMatrix& G) {
 
 }  // namespace
 
+SymmetricBlockMatrix::SymmetricBlockMatrix(const RowMatrix& A, const std::vector<long>& node_dof)
+    : node_dof_(node_dof) {
+  const Eigen::Index n = A.rows();
+  if (A.cols() != n || Eigen::Index(node_dof.size()) != n)
+    throw std::invalid_argument("block matrix: matrix and numbering disagree in size");
+  for (std::size_t d = 1; d < node_dof.size(); ++d)
+    if (!(node_dof[d] > node_dof[d - 1]))
+      throw std::invalid_argument("block matrix: the node numbering is not increasing");
+  if (n > 0 && node_dof.front() < 0)
+    throw std::invalid_argument("block matrix: a negative node numbering");
+  const long nodes = n > 0 ? node_dof.back() / 3 + 1 : 0;
+  row_start_.assign(std::size_t(nodes) + 1, 0);
+  // The free unknowns of a node are consecutive (increasing numbering): [first[i], first[i+1]).
+  std::vector<long> first(std::size_t(nodes) + 1, n);
+  for (Eigen::Index d = n - 1; d >= 0; --d) first[std::size_t(node_dof[d] / 3)] = d;
+  for (long i = nodes - 1; i >= 0; --i) first[i] = std::min(first[i], first[i + 1]);
+  // Pass 1: each node's neighbour nodes (sorted, unique); pass 2: the values.
+  std::vector<int> neighbours;
+  for (int pass = 0; pass < 2; ++pass) {
+    if (pass == 1) {
+      column_.resize(std::size_t(row_start_.back()));
+      value_.assign(std::size_t(row_start_.back()), {0, 0, 0, 0, 0, 0});
+    }
+    for (long i = 0; i < nodes; ++i) {
+      neighbours.clear();
+      for (long d = first[i]; d < first[i + 1]; ++d)
+        for (RowMatrix::InnerIterator it(A, d); it; ++it)
+          neighbours.push_back(int(node_dof[std::size_t(it.col())] / 3));
+      std::sort(neighbours.begin(), neighbours.end());
+      neighbours.erase(std::unique(neighbours.begin(), neighbours.end()), neighbours.end());
+      if (pass == 0) {
+        row_start_[i + 1] = row_start_[i] + long(neighbours.size());
+        continue;
+      }
+      std::copy(neighbours.begin(), neighbours.end(), column_.begin() + row_start_[i]);
+      std::vector<std::array<char, 9>> seen(neighbours.size(), std::array<char, 9>{});
+      std::vector<std::array<double, 9>> full(neighbours.size(), std::array<double, 9>{});
+      for (long d = first[i]; d < first[i + 1]; ++d) {
+        const int a = int(node_dof[std::size_t(d)] % 3);
+        for (RowMatrix::InnerIterator it(A, d); it; ++it) {
+          const long c = node_dof[std::size_t(it.col())];
+          const std::size_t k =
+              std::size_t(std::lower_bound(neighbours.begin(), neighbours.end(), int(c / 3)) -
+                          neighbours.begin());
+          full[k][3 * a + c % 3] = it.value();
+          seen[k][3 * a + c % 3] = 1;
+        }
+      }
+      static constexpr int row_of[6] = {0, 1, 2, 1, 0, 0}, col_of[6] = {0, 1, 2, 2, 2, 1};
+      // A spring block is symmetric to round-off: its (a, b) and (b, a) entries multiply the
+      // same three factors in another order; their mean is kept. An entry that a supported
+      // component leaves out on one side is taken from the other: where it would be read, it
+      // meets a zero of x or lands in a row that is not returned.
+      for (std::size_t k = 0; k < neighbours.size(); ++k) {
+        double largest = 0;
+        for (double v : full[k]) largest = std::max(largest, std::abs(v));
+        double* block = value_[std::size_t(row_start_[i]) + k].data();
+        for (int e = 0; e < 6; ++e) {
+          const int ab = 3 * row_of[e] + col_of[e], ba = 3 * col_of[e] + row_of[e];
+          if (seen[k][ab] && seen[k][ba]) {
+            if (std::abs(full[k][ab] - full[k][ba]) > 1e-12 * largest)
+              throw std::invalid_argument("block matrix: a 3x3 block is not symmetric (node " +
+                                          std::to_string(i) + ", neighbour " +
+                                          std::to_string(neighbours[k]) + ")");
+            block[e] = 0.5 * (full[k][ab] + full[k][ba]);
+          } else {
+            block[e] = seen[k][ab] ? full[k][ab] : full[k][ba];
+          }
+        }
+      }
+    }
+  }
+  x3_ = Eigen::VectorXd::Zero(3 * nodes);
+  y3_ = Eigen::VectorXd::Zero(3 * nodes);
+}
+
+double SymmetricBlockMatrix::bytes() const {
+  return double(column_.size()) * (sizeof(int) + sizeof(std::array<double, 6>)) +
+         double(row_start_.size() + node_dof_.size()) * sizeof(long) +
+         double(x3_.size() + y3_.size()) * sizeof(double);
+}
+
+void SymmetricBlockMatrix::multiply(const Eigen::VectorXd& x, Eigen::VectorXd& y) const {
+  const long n = rows(), nodes = long(row_start_.size()) - 1;
+  double* x3 = x3_.data();
+  double* y3 = y3_.data();
+  for (long d = 0; d < n; ++d) x3[node_dof_[std::size_t(d)]] = x(d);
+#pragma omp parallel for schedule(static) if (nodes > 4096)
+  for (long i = 0; i < nodes; ++i) {
+    double sx = 0, sy = 0, sz = 0;
+    for (long k = row_start_[i]; k < row_start_[i + 1]; ++k) {
+      const std::array<double, 6>& v = value_[std::size_t(k)];
+      const double* u = x3 + 3 * long(column_[std::size_t(k)]);
+      sx += v[0] * u[0] + v[5] * u[1] + v[4] * u[2];
+      sy += v[5] * u[0] + v[1] * u[1] + v[3] * u[2];
+      sz += v[4] * u[0] + v[3] * u[1] + v[2] * u[2];
+    }
+    y3[3 * i] = sx;
+    y3[3 * i + 1] = sy;
+    y3[3 * i + 2] = sz;
+  }
+  y.resize(n);
+  for (long d = 0; d < n; ++d) y(d) = y3[node_dof_[std::size_t(d)]];
+}
+
+MultigridSolver::MultigridSolver(Eigen::SparseMatrix<double>&& lower,
+                                 const std::vector<int>& component,
+                                 const std::vector<long>& node_dof, const MultigridOptions& options)
+    : MultigridSolver(std::move(lower), component, options) {
+  // One level: its factor, no products with A.
+  if (levels_.size() < 2 || !options.block_first_level) return;
+  Level& first = levels_.front();
+  blocks_ = SymmetricBlockMatrix(first.A, node_dof);
+  RowMatrix().swap(first.A);  // assigning an empty matrix would keep the storage
+}
+
 MultigridSolver::MultigridSolver(const Eigen::SparseMatrix<double>& lower,
                                  const std::vector<int>& component, const MultigridOptions& options)
     : MultigridSolver(Eigen::SparseMatrix<double>(lower), component, options) {}
@@ -263,6 +380,8 @@ MultigridSolver::MultigridSolver(Eigen::SparseMatrix<double>&& lower,
     l.A.swap(A);
     l.A.makeCompressed();
     const Eigen::Index n = l.A.rows();
+    l.rows = long(n);
+    l.nonzeros = long(l.A.nonZeros());
     l.inverse_diagonal.resize(n);
     for (Eigen::Index i = 0; i < n; ++i) {
       const double d = l.A.coeff(i, i);  // once per row: the binary search is cheap here
@@ -390,23 +509,28 @@ MultigridSolver::MultigridSolver(Eigen::SparseMatrix<double>&& lower,
 
 double MultigridSolver::operator_complexity() const {
   double sum = 0;
-  for (const Level& l : levels_) sum += double(l.A.nonZeros());
-  return sum / double(levels_.front().A.nonZeros());
+  for (const Level& l : levels_) sum += double(l.nonzeros);
+  return sum / double(levels_.front().nonzeros);
 }
 
 // Chebyshev iteration on D^-1 A over [λmax / range, λmax] (Saad, Iterative Methods, Alg. 12.1):
 // damps the upper part of the spectrum, which the coarse levels cannot represent.
-void MultigridSolver::smooth(const Level& l, const Vector& b, Vector& x, bool from_zero) const {
+void MultigridSolver::smooth(std::size_t level, const Vector& b, Vector& x, bool from_zero) const {
+  const Level& l = levels_[level];
   const double hi = l.lambda_max, lo = hi / options_.smoothing_range;
   const double theta = 0.5 * (hi + lo), delta = 0.5 * (hi - lo), sigma = theta / delta;
-  Vector r = b;
-  if (!from_zero) r.noalias() -= l.A * x;
+  Vector r = b, Ad;
+  if (!from_zero) {
+    multiply(level, x, Ad);
+    r -= Ad;
+  }
   Vector d = l.inverse_diagonal.cwiseProduct(r) / theta;
   double rho_old = 1.0 / sigma;
   for (int k = 1;; ++k) {
     x += d;
     if (k >= options_.smoothing_degree) break;
-    r.noalias() -= l.A * d;
+    multiply(level, d, Ad);
+    r -= Ad;
     const double rho = 1.0 / (2.0 * sigma - rho_old);
     d = (rho * rho_old) * d + (2.0 * rho / delta) * l.inverse_diagonal.cwiseProduct(r);
     rho_old = rho;
@@ -420,12 +544,21 @@ void MultigridSolver::vcycle(std::size_t level, const Vector& b, Vector& x) cons
     return;
   }
   x.setZero(b.size());
-  smooth(l, b, x, true);
-  const Vector coarse_b = l.P.transpose() * (b - l.A * x);
+  smooth(level, b, x, true);
+  Vector Ax;
+  multiply(level, x, Ax);
+  const Vector coarse_b = l.P.transpose() * (b - Ax);
   Vector coarse_x;
   vcycle(level + 1, coarse_b, coarse_x);
   x.noalias() += l.P * coarse_x;
-  smooth(l, b, x, false);
+  smooth(level, b, x, false);
+}
+
+void MultigridSolver::multiply(std::size_t level, const Vector& x, Vector& y) const {
+  if (level == 0 && blocked_first_level())
+    blocks_.multiply(x, y);
+  else
+    y.noalias() = levels_[level].A * x;
 }
 
 void MultigridSolver::precondition(const Vector& r, Vector& z) const {
@@ -434,8 +567,7 @@ void MultigridSolver::precondition(const Vector& r, Vector& z) const {
 
 CgOutcome MultigridSolver::solve(const Vector& b, Vector& x, double tolerance,
                                  int max_iterations) const {
-  const RowMatrix& A = levels_.front().A;
-  return preconditioned_cg([&A](const Vector& p, Vector& q) { q.noalias() = A * p; },
+  return preconditioned_cg([this](const Vector& p, Vector& q) { multiply(0, p, q); },
                            [this](const Vector& r, Vector& z) { vcycle(0, r, z); }, b, x, tolerance,
                            max_iterations);
 }

@@ -12,6 +12,7 @@
 
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
+#include <array>
 #include <deque>
 #include <vector>
 
@@ -31,6 +32,38 @@ struct MultigridOptions {
   // level's): memory against the rows two blocks share, which are formed twice.
   long galerkin_block_rows = 65536;
   int max_levels = 25;
+  // Given node numbers, keep the first level as 3×3 blocks (SymmetricBlockMatrix); false: as
+  // compressed scalar rows (kept to compare).
+  bool block_first_level = true;
+};
+
+// A symmetric matrix on the free displacements of a network of nodes (3 components each) held
+// as 3×3 blocks, one a pair of nodes: a bond's spring block (k_n − k_t) n nᵀ + k_t I and their
+// sums are symmetric, so a block keeps 6 values and one column index where compressed scalar
+// rows keep 9 values and 9 indices: 52 bytes against 108, and the bytes read bound a product
+// with K. Rows are formed node by node, each a fixed sum order, so the product does not depend
+// on the thread count. Supported components are zero rows and columns of the blocks.
+class SymmetricBlockMatrix {
+ public:
+  using RowMatrix = Eigen::SparseMatrix<double, Eigen::RowMajor>;
+  SymmetricBlockMatrix() = default;
+  // `A`: both triangles, on the free unknowns; `node_dof[d]` = 3 × node + component of free
+  // unknown d, increasing. Throws std::invalid_argument when a block is not symmetric (to 1e-12 of
+  // its largest entry) or the numbering is not increasing.
+  SymmetricBlockMatrix(const RowMatrix& A, const std::vector<long>& node_dof);
+
+  // y = A x on the free unknowns.
+  void multiply(const Eigen::VectorXd& x, Eigen::VectorXd& y) const;
+  long rows() const { return long(node_dof_.size()); }
+  long blocks() const { return long(column_.size()); }
+  double bytes() const;
+
+ private:
+  std::vector<long> row_start_;               // of each node's blocks
+  std::vector<int> column_;                   // node of each block
+  std::vector<std::array<double, 6>> value_;  // xx yy zz yz xz xy
+  std::vector<long> node_dof_;
+  mutable Eigen::VectorXd x3_, y3_;  // 3 a node; supported components stay zero in x3_
 };
 
 class MultigridSolver {
@@ -41,6 +74,12 @@ class MultigridSolver {
   // by-value parameter would hold a second copy of K through the setup.
   MultigridSolver(Eigen::SparseMatrix<double>&& lower, const std::vector<int>& component,
                   const MultigridOptions& options = {});
+  // With `node_dof` (3 × node + component of each unknown, as SymmetricBlockMatrix reads it),
+  // the first level is kept as 3×3 blocks once the hierarchy is built, and its scalar rows
+  // freed: half the memory and the bytes of the product that dominate a solve
+  // (level_operator(0) is then empty).
+  MultigridSolver(Eigen::SparseMatrix<double>&& lower, const std::vector<int>& component,
+                  const std::vector<long>& node_dof, const MultigridOptions& options = {});
   MultigridSolver(const Eigen::SparseMatrix<double>& lower, const std::vector<int>& component,
                   const MultigridOptions& options = {});
 
@@ -52,7 +91,8 @@ class MultigridSolver {
   void precondition(const Eigen::VectorXd& r, Eigen::VectorXd& z) const;
 
   int levels() const { return int(levels_.size()); }
-  long unknowns(int level) const { return levels_[level].A.rows(); }
+  long unknowns(int level) const { return levels_[level].rows; }
+  bool blocked_first_level() const { return blocks_.rows() > 0; }
   // Level `level`'s operator and its prolongation from the next level (empty on the last one).
   const Eigen::SparseMatrix<double, Eigen::RowMajor>& level_operator(int level) const {
     return levels_[level].A;
@@ -67,20 +107,25 @@ class MultigridSolver {
  private:
   using RowMatrix = Eigen::SparseMatrix<double, Eigen::RowMajor>;
   struct Level {
-    RowMatrix A;  // this level's operator (full, symmetric)
-    RowMatrix P;  // prolongation from the next level (restriction: its transpose)
+    RowMatrix A;                  // this level's operator (full, symmetric)
+    RowMatrix P;                  // prolongation from the next level (restriction: its transpose)
+    long rows = 0, nonzeros = 0;  // of A (kept when the first level's A is freed for blocks_)
     Eigen::VectorXd inverse_diagonal;
     double lambda_max = 0;  // of D^-1 A, estimated
   };
 
   void vcycle(std::size_t level, const Eigen::VectorXd& b, Eigen::VectorXd& x) const;
-  void smooth(const Level& l, const Eigen::VectorXd& b, Eigen::VectorXd& x, bool from_zero) const;
+  // y = A_level x, from the blocks on the first level when they replace it.
+  void multiply(std::size_t level, const Eigen::VectorXd& x, Eigen::VectorXd& y) const;
+  void smooth(std::size_t level, const Eigen::VectorXd& b, Eigen::VectorXd& x,
+              bool from_zero) const;
 
   MultigridOptions options_;
   // A deque: a std::vector would copy every level when it grows (Eigen's sparse matrices are
   // copied, not moved).
   std::deque<Level> levels_;
   Eigen::SimplicialLLT<Eigen::SparseMatrix<double>> coarsest_;
+  SymmetricBlockMatrix blocks_;  // the first level, when built with node_dof
 };
 
 }  // namespace demfem::dem

@@ -352,8 +352,8 @@ class SpringSolver {
   SpringSolver(Eigen::SparseMatrix<double>&& K, const LinearNetwork& net, long spheres,
                SpringSolverKind kind, const StaticOptions& options) {
     if (kind == SpringSolverKind::multigrid) {
-      multigrid_ =
-          std::make_unique<MultigridSolver>(std::move(K), net.components(), options.multigrid);
+      multigrid_ = std::make_unique<MultigridSolver>(std::move(K), net.components(),
+                                                     net.node_dofs(), options.multigrid);
       return;
     }
     if (kind == SpringSolverKind::ml) {
@@ -429,6 +429,7 @@ class FixedPointMap {
     s_scale_ = std::max(strain, 1e-12) * model.material.E;
     prescribed_only_ = net.displacements(Vector::Zero(net.free_count()));
     at_rest_.assign(model.spheres(), Vec3{});
+    zero_stress_.assign(model.spheres(), SymTensor{});
   }
 
   long size() const { return net_.free_count() + 6 * long(model_.spheres()); }
@@ -449,6 +450,47 @@ class FixedPointMap {
 
   // The spring solves' relative tolerance (multigrid; the factor is exact).
   void set_solve_tolerance(double tolerance) { solve_tolerance_ = tolerance; }
+
+  // ---- The same fixed point as equilibrium equations (for flexible GMRES) ----
+  // R(x) = (D⁻¹ F(x) / u_s, S(x) / σ_s − x_σ): the net force on each free DOF, scaled by K's
+  // diagonal D, and the stress equations, with the extra terms from x itself (the lag is the
+  // state at the fixed point). R is affine: R(x) = R(0) + R_lin(x). Its Krylov operator is
+  // A = −R_lin and its right-hand side b = R(0), so A x = b is R(x) = 0. Applying A costs one
+  // force pass and no spring solve.
+  Vector equilibrium_rhs() const { return equilibrium(Vector::Zero(size()), true); }
+  Vector equilibrium_operator(const Vector& x) const { return -equilibrium(x, false); }
+
+  // The preconditioner M ≈ A⁻¹ that drops the extra terms' couplings: z_u = K⁻¹ D v_u, solved
+  // to `tolerance`, returned alone (the flexible GMRES keeps only it beside v) ...
+  Vector precondition_displacements(const Vector& v, double tolerance) const {
+    const long nf = net_.free_count();
+    const Vector rhs = diagonal_.cwiseProduct(v.head(nf));
+    return springs_.solve(rhs, tolerance);
+  }
+  // ... and the whole of z = M v: z_σ = v_σ + S₀(z_u), S₀ the stress of the springs alone at
+  // z_u (supports at rest, no lag). Linear in (v, z_u) jointly.
+  Vector expand(const Vector& v, const Vector& z_u) const {
+    const long nf = net_.free_count();
+    net_.forces(net_.displacements(u_scale_ * z_u, false), 0.0, zero_stress_, at_rest_, force_,
+                sum_);
+    Vector z(size());
+    z.head(nf) = z_u;
+    stress_.resize(model_.spheres());
+    for (std::size_t i = 0; i < model_.spheres(); ++i)
+      stress_[i] = sphere_stress(model_, i, sum_[i]);
+    take_donor_stresses(model_, stress_);
+    for (std::size_t i = 0; i < model_.spheres(); ++i) {
+      const SymTensor& s = stress_[i];
+      const double w[6] = {s.xx, s.yy, s.zz, s.yz, s.xz, s.xy};
+      for (int k = 0; k < 6; ++k) {
+        const long d = nf + 6 * long(i) + k;
+        z(d) = v(d) + w[k] / s_scale_;
+      }
+    }
+    return z;
+  }
+  // K's diagonal on the free DOFs (the scaling D of the force equations).
+  void set_diagonal(Vector diagonal) { diagonal_ = std::move(diagonal); }
 
   // One implicit update: springs at the new displacements, extra terms from x's state.
   Vector operator()(const Vector& x) const { return update(x, true); }
@@ -486,9 +528,36 @@ class FixedPointMap {
     return out;
   }
 
+  Vector equilibrium(const Vector& x, bool with_supports) const {
+    const long nf = net_.free_count();
+    const std::vector<Vec3> u = net_.displacements(u_scale_ * x.head(nf), with_supports);
+    const std::vector<SymTensor> lag_stress = stresses(x);
+    net_.forces(u, net_.platen_travel(with_supports), lag_stress, u, force_, sum_);
+    Vector out(size());
+    for (std::size_t i = 0; i < model_.spheres(); ++i)
+      for (int c = 0; c < 3; ++c)
+        if (const long d = net_.dof(i, c); d >= 0)
+          out(d) = force_[i][c] / (diagonal_(d) * u_scale_);
+    stress_.resize(model_.spheres());
+    for (std::size_t i = 0; i < model_.spheres(); ++i)
+      stress_[i] = sphere_stress(model_, i, sum_[i]);
+    take_donor_stresses(model_, stress_);
+    for (std::size_t i = 0; i < model_.spheres(); ++i) {
+      const SymTensor& s = stress_[i];
+      const double w[6] = {s.xx, s.yy, s.zz, s.yz, s.xz, s.xy};
+      for (int k = 0; k < 6; ++k) {
+        const long d = nf + 6 * long(i) + k;
+        out(d) = w[k] / s_scale_ - x(d);
+      }
+    }
+    return out;
+  }
+
   const UcsModel& model_;
   const LinearNetwork& net_;
   const SpringSolver& springs_;
+  Vector diagonal_;
+  std::vector<SymTensor> zero_stress_;
   double u_scale_ = 1, s_scale_ = 1;
   double solve_tolerance_ = 1e-12;
   std::vector<Vec3> prescribed_only_;  // the platen motion with every free DOF at zero
@@ -579,6 +648,119 @@ GmresOutcome gmres(const Apply& apply, const Vector& b, Vector& x, double tolera
   return out;
 }
 
+// Flexible GMRES (Saad 1993) on the equilibrium equations A x = b, right-preconditioned by an
+// M that may change from one iteration to the next: the spring solve inside it stops at a loose
+// tolerance (`loose`, CG to 1e-2 instead of the fixed-point scheme's 1e-12, which was most of
+// that scheme's cost). Each iteration keeps v_k and the displacements of z_k = M_k v_k
+// (`expand` rebuilds the rest), and x = x0 + Σ y_k z_k.
+//
+// The answer is judged as the fixed-point GMRES judged it: the fixed-point residual of x is
+// exactly M r with an exact spring solve, r = b − A x (FixedPointMap), so a check costs one
+// tight solve (`tight`). The iteration's own estimate of ‖r‖ says when to check: below the
+// fixed-point tolerance translated by the ratio ‖M r‖ / ‖r‖, which the checks measure (it
+// grows as r loses its rough part); a check that fails leaves the Krylov basis as it was.
+// `reference`: the norm the fixed-point residual is relative to (the map's affine part).
+template <class Apply, class Precondition, class Expand>
+GmresOutcome flexible_gmres(const Apply& apply, const Precondition& precondition,
+                            const Expand& expand, const Vector& b, double reference, Vector& x,
+                            double tolerance, double loose, double tight, int max_iterations,
+                            int restart) {
+  GmresOutcome out;
+  if (reference == 0 || b.norm() == 0) {
+    x.setZero();
+    out.converged = true;
+    return out;
+  }
+  const int m = std::max(1, restart);
+  std::vector<Vector> V(m + 1), Z(m);
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(m + 1, m);
+  Vector cs(m), sn(m), g(m + 1);
+  double ratio = 1;  // ‖M r‖ / ‖r‖ at the last check
+  // A check measures a norm, which a solve far less tight than the map's gets to 1e-4 even on
+  // a spring matrix of condition number 1e4 (the norm's error is at most cond(K) times the
+  // solve's relative residual).
+  const double check_tolerance = std::clamp(1e2 * tolerance, tight, 1e-6);
+  double previous_check = INFINITY;
+  int flat_checks = 0;
+  // x + Z y for the first k columns, y from H y = g: z is linear in (v, z_u), so one expand of
+  // the two sums.
+  auto advanced = [&](int k) {
+    const Vector y = H.topLeftCorner(k, k).triangularView<Eigen::Upper>().solve(g.head(k));
+    Vector vs = Vector::Zero(b.size()), zs = Vector::Zero(Z[0].size());
+    for (int i = 0; i < k; ++i) {
+      vs += y(i) * V[i];
+      zs += y(i) * Z[i];
+    }
+    return Vector(x + expand(vs, zs));
+  };
+  // The fixed-point residual of `at`, one tight solve; false when a stagnation ends the run.
+  auto check = [&](const Vector& at) {
+    const Vector r = b - apply(at);
+    const double beta = r.norm();
+    const double checked = beta > 0 ? expand(r, precondition(r, check_tolerance)).norm() : 0.0;
+    out.residual = checked / reference;
+    if (out.residual <= tolerance) {
+      out.converged = true;
+      return false;
+    }
+    ratio = std::max(ratio, checked / beta);
+    // A map with no fixed point (gain above 1) leaves the residual stuck: stop instead of
+    // spending the whole iteration budget on it.
+    flat_checks = out.residual > 0.9 * previous_check ? flat_checks + 1 : 0;
+    previous_check = out.residual;
+    if (flat_checks >= 3) {
+      out.stagnated = true;
+      return false;
+    }
+    return true;
+  };
+  if (!check(x)) return out;
+  while (out.iterations < max_iterations) {
+    const Vector r = b - apply(x);
+    const double beta = r.norm();
+    V[0] = r / beta;
+    g.setZero();
+    g(0) = beta;
+    int k = 0;
+    bool go_on = true;
+    for (; k < m && out.iterations < max_iterations && go_on; ++k) {
+      ++out.iterations;
+      Z[k] = precondition(V[k], loose);
+      Vector w = apply(expand(V[k], Z[k]));
+      for (int i = 0; i <= k; ++i) {
+        H(i, k) = w.dot(V[i]);
+        w -= H(i, k) * V[i];
+      }
+      H(k + 1, k) = w.norm();
+      V[k + 1] = H(k + 1, k) > 0 ? Vector(w / H(k + 1, k)) : Vector(w);
+      for (int i = 0; i < k; ++i) {
+        const double t = cs(i) * H(i, k) + sn(i) * H(i + 1, k);
+        H(i + 1, k) = -sn(i) * H(i, k) + cs(i) * H(i + 1, k);
+        H(i, k) = t;
+      }
+      const double rho = std::hypot(H(k, k), H(k + 1, k));
+      cs(k) = rho > 0 ? H(k, k) / rho : 1.0;
+      sn(k) = rho > 0 ? H(k + 1, k) / rho : 0.0;
+      H(k, k) = rho;
+      H(k + 1, k) = 0;
+      g(k + 1) = -sn(k) * g(k);
+      g(k) = cs(k) * g(k);
+      // A tenth of the tolerance: the ratio still grows between checks.
+      if (std::abs(g(k + 1)) * ratio <= 0.1 * tolerance * reference || H(k, k) == 0) {
+        const Vector trial = advanced(k + 1);
+        go_on = check(trial);
+        if (!go_on || H(k, k) == 0) {
+          x = trial;
+          return out;
+        }
+      }
+    }
+    x = advanced(k);
+  }
+  check(x);
+  return out;
+}
+
 }  // namespace
 
 SpringSystem spring_system(const UcsModel& model, double strain) {
@@ -611,11 +793,15 @@ StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options)
         "the spring solver \"ml\" needs Trilinos ML, which this build was configured without");
   check_every_cluster_supported(model, net);
   std::unique_ptr<const SpringSolver> built;
+  Vector diagonal;  // K's, the scaling of the equilibrium equations
   {
     // K itself is not needed once the solver holds its own copy (the hierarchy's first level,
     // the Epetra matrix, the factor): free it before GMRES allocates its vectors.
     Eigen::SparseMatrix<double> K = net.stiffness();
     r.matrix_nonzeros = K.nonZeros();
+    diagonal = K.diagonal();
+    for (long d = 0; d < diagonal.size(); ++d)
+      if (!(diagonal(d) > 0)) diagonal(d) = 1;  // a singular network: the solver says so
     built = std::make_unique<const SpringSolver>(std::move(K), net, long(model.spheres()), kind,
                                                  options);
   }
@@ -636,11 +822,12 @@ StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options)
 #endif
 
   FixedPointMap map(model, net, springs, options.strain);
+  map.set_diagonal(std::move(diagonal));
   // GMRES needs each solve well below its own tolerance; the gain only to about 1e-3.
-  map.set_solve_tolerance(std::clamp(1e-2 * options.tolerance, 1e-14, 1e-8));
+  const double tight = std::clamp(1e-2 * options.tolerance, 1e-14, 1e-8);
+  map.set_solve_tolerance(tight);
   r.equations = map.size();
   const Vector zero = Vector::Zero(map.size());
-  auto apply = [&](const Vector& y) -> Vector { return y - map.linear(y); };
 
   const auto solve_start = Clock::now();
   Vector x = zero;
@@ -649,7 +836,21 @@ StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options)
   try {
     const Vector b = map(zero);  // the affine part of the map
     x = b;                       // one plain update from rest: exact for the standard law
-    g = gmres(apply, b, x, options.tolerance, options.max_iterations, options.restart);
+    const bool flexible = options.krylov == StaticKrylov::flexible ||
+                          (options.krylov == StaticKrylov::automatic && multigrid);
+    if (!flexible) {
+      auto apply = [&](const Vector& y) -> Vector { return y - map.linear(y); };
+      g = gmres(apply, b, x, options.tolerance, options.max_iterations, options.restart);
+    } else {
+      g = flexible_gmres([&](const Vector& y) { return map.equilibrium_operator(y); },
+                         [&](const Vector& v, double tolerance) {
+                           return map.precondition_displacements(v, tolerance);
+                         },
+                         [&](const Vector& v, const Vector& z) { return map.expand(v, z); },
+                         map.equilibrium_rhs(), b.norm(), x, options.tolerance,
+                         std::max(options.preconditioner_tolerance, tight), tight,
+                         options.max_iterations, options.restart);
+    }
   } catch (const SpringSolveError& e) {
     spring_failure = e.what();
   }

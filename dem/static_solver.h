@@ -34,12 +34,23 @@ enum class SpringSolverKind { automatic, direct, multigrid, ml };
 // whenever the solves are cheap (the direct factor) and whenever GMRES fails, to say why.
 enum class GainEstimate { automatic, always, never };
 
+// The Krylov solver of the fixed point. `flexible`: flexible GMRES on the equilibrium
+// equations, preconditioned by a spring solve stopped at `preconditioner_tolerance`, the answer
+// judged by the fixed-point residual. `fixed_point`: GMRES on the fixed-point map itself, every
+// spring solve converged. `automatic` (default): flexible with an iterative spring solver,
+// where converged solves were the whole cost; fixed_point with the factor, whose solves are
+// exact and cheap (the flexible one took 47 iterations against 43 on the random exact-cell
+// cube).
+enum class StaticKrylov { automatic, flexible, fixed_point };
+
 struct StaticOptions {
   double strain = 1e-4;       // imposed compressive strain ε_z (shortening positive)
   double tolerance = 1e-10;   // GMRES: relative residual of the fixed-point equations
   int max_iterations = 2000;  // GMRES iterations in all (each one costs one sparse solve)
   int restart = 60;           // Krylov vectors kept between restarts
-  int gain_iterations = 40;   // power iterations for the gain estimate at most
+  StaticKrylov krylov = StaticKrylov::automatic;
+  double preconditioner_tolerance = 1e-1;  // flexible: the spring solves' relative tolerance
+  int gain_iterations = 40;                // power iterations for the gain estimate at most
   GainEstimate gain = GainEstimate::automatic;
   // > 0: the leading eigenvalues of the lagged update (its linear part), by Arnoldi.
   int spectrum = 0;

@@ -177,7 +177,12 @@ def compare_static(name, path, ranks_list=(2,)):
 if "ml" in built_with:
     ml = {"solver": "static", "static_spring_solver": "ml"}
     compare_static("static, staggered, ML", scene("staggered_static_ml", staggered, ml), (2, 3))
-    compare_static("static, cartesian, ML", scene("cartesian_static_ml", cartesian, ml))
+    # The cartesian improved-law fixed point is nearly singular (docs/dem.md, "Flexible GMRES"):
+    # the flexible GMRES's loose solves, aggregated differently on 1 and on 2 ranks, leave 1e-3
+    # of a mode the residual does not see in the displacements. The fixed-point GMRES, every
+    # solve converged, gives the serial file to 1e-7: the strict comparison runs on it.
+    compare_static("static, cartesian, ML", scene("cartesian_static_ml", cartesian,
+                                                  dict(ml, static_krylov="fixed_point")))
     compare_static("static, random, ML",
                    scene("random_static_ml", random_uniform, dict(ml, law="standard")))
 

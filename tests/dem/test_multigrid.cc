@@ -206,7 +206,9 @@ UcsModel improved_model(const Packing& p, double nu) {
   return make_ucs_model(p, b, bond_areas(p, b, AreaOptions{}), Material{1e9, nu, 2500}, o);
 }
 
-void expect_multigrid_equals_direct(const UcsModel& m) {
+// `displacement_tolerance`: how closely the fields agree, which depends on the fixed point's
+// conditioning and not only on the residual both solvers reach.
+void expect_multigrid_equals_direct(const UcsModel& m, double displacement_tolerance = 1e-8) {
   StaticOptions direct, multigrid;
   direct.spring_solver = SpringSolverKind::direct;
   multigrid.spring_solver = SpringSolverKind::multigrid;
@@ -232,7 +234,7 @@ void expect_multigrid_equals_direct(const UcsModel& m) {
     diff += dot(a.state.u[i] - b.state.u[i], a.state.u[i] - b.state.u[i]);
     norm += dot(a.state.u[i], a.state.u[i]);
   }
-  EXPECT_LT(std::sqrt(diff / norm), 1e-8);
+  EXPECT_LT(std::sqrt(diff / norm), displacement_tolerance);
   // The gain is the same property of the map whichever way its solves are done.
   EXPECT_NEAR(b.feedback_gain, a.feedback_gain, 1e-3);
 }
@@ -240,8 +242,12 @@ void expect_multigrid_equals_direct(const UcsModel& m) {
 }  // namespace
 
 TEST(StaticMultigrid, EqualsTheDirectSolveOnTheLattices) {
+  // The cartesian lattice's fixed point is nearly singular (gain 0.984 here, and a mode the
+  // residual hardly sees): both solvers reach a fixed-point residual of 1e-11 or less, and the
+  // flexible GMRES's loose spring solves leave 2.3e-4 of that mode in the displacements (2e-7
+  // with solves to 1e-5), which E and ν do not see (1e-8 above).
   expect_multigrid_equals_direct(
-      improved_model(cartesian_packing({{0.08, 0.08, 0.08}}, 0.01, 0.01), 0.3));
+      improved_model(cartesian_packing({{0.08, 0.08, 0.08}}, 0.01, 0.01), 0.3), 1e-3);
   expect_multigrid_equals_direct(
       improved_model(staggered_packing({{0.08, 0.08, 0.08}}, 0.01, 0.01), 0.2));
 }
@@ -335,4 +341,80 @@ TEST(StaticMl, EqualsTheDirectSolveOnAStaggeredPacking) {
     norm += dot(a.state.u[i], a.state.u[i]);
   }
   EXPECT_LT(std::sqrt(diff / norm), 1e-8);
+}
+
+// The first level in 3×3 blocks: the same product as the scalar rows (to round-off: a block's
+// mirrored entries are averaged), on a random packing's springs with supported components.
+TEST(SymmetricBlocks, MultiplyLikeTheScalarRows) {
+  RandomPackingParameters rp;
+  rp.box = Box{{0.08, 0.08, 0.08}};
+  rp.mean_diameter = 0.01;
+  rp.seed = 5;
+  const Packing p = random_packing(rp);
+  const BondList b = find_bonds(p, 0.2);
+  const UcsModel m =
+      make_ucs_model(p, b, bond_areas(p, b, AreaOptions{}), Material{1e9, 0.25, 2500}, {});
+  const SpringSystem s = spring_system(m, 1e-4);
+  ASSERT_LT(s.node_dof.size(), 3 * std::size_t(s.spheres));  // some components are supported
+  using RowMatrix = Eigen::SparseMatrix<double, Eigen::RowMajor>;
+  const RowMatrix A = s.lower.selfadjointView<Eigen::Lower>();
+  const SymmetricBlockMatrix blocks(A, s.node_dof);
+  EXPECT_EQ(blocks.rows(), A.rows());
+  for (int trial = 0; trial < 3; ++trial) {
+    Eigen::VectorXd x(A.rows()), y;
+    for (Eigen::Index k = 0; k < x.size(); ++k) x(k) = std::cos(0.37 * double(k * (trial + 1)));
+    blocks.multiply(x, y);
+    const Eigen::VectorXd expected = A * x;
+    ASSERT_EQ(y.size(), expected.size());
+    EXPECT_LT((y - expected).norm(), 1e-14 * expected.norm());
+  }
+  // Hand-computed: node 0 with free x and z only (diagonal 2 and 4, a stored zero between
+  // them), node 1 with all three (diagonal 5), −1 between their x and between their z.
+  RowMatrix small(5, 5);
+  std::vector<Eigen::Triplet<double>> t = {{0, 0, 2},  {0, 1, 0},  {1, 0, 0},  {1, 1, 4},
+                                           {0, 2, -1}, {2, 0, -1}, {1, 4, -1}, {4, 1, -1},
+                                           {2, 2, 5},  {3, 3, 5},  {4, 4, 5}};
+  small.setFromTriplets(t.begin(), t.end());
+  const SymmetricBlockMatrix hand(small, {0, 2, 3, 4, 5});  // node 0 lacks y
+  Eigen::VectorXd x(5), y;
+  x << 1, 2, 3, 4, 5;
+  hand.multiply(x, y);
+  Eigen::VectorXd expected(5);
+  expected << 2 * 1 - 3, 4 * 2 - 5, -1 + 15, 20, -2 + 25;
+  EXPECT_LT((y - expected).norm(), 1e-15);
+  // Refusals: a numbering out of order, and a block that is not symmetric.
+  EXPECT_THROW(SymmetricBlockMatrix(small, {0, 3, 2, 4, 5}), std::invalid_argument);
+  RowMatrix skew = small;
+  skew.coeffRef(0, 1) = 0.7;  // (x, z) of node 0 against (z, x) = 0
+  skew.coeffRef(1, 0) = 0.0;
+  EXPECT_THROW(SymmetricBlockMatrix(skew, {0, 2, 3, 4, 5}), std::invalid_argument);
+}
+
+// The flexible GMRES (loose spring solves) and the fixed-point GMRES (every solve converged)
+// reach the same fixed point, the flexible one with far fewer CG iterations; and the multigrid
+// with its first level in blocks gives the scalar rows' answer.
+TEST(StaticMultigrid, FlexibleGmresEqualsTheFixedPointOne) {
+  const UcsModel m = improved_model(staggered_packing({{0.1, 0.1, 0.1}}, 0.01, 0.01), 0.2);
+  StaticOptions flexible, fixed_point, scalar;
+  for (StaticOptions* o : {&flexible, &fixed_point, &scalar}) {
+    o->spring_solver = SpringSolverKind::multigrid;
+    o->multigrid.coarsest_unknowns = 100;
+  }
+  fixed_point.krylov = StaticKrylov::fixed_point;
+  scalar.multigrid.block_first_level = false;
+  const StaticResult a = run_ucs_static(m, fixed_point), b = run_ucs_static(m, flexible),
+                     c = run_ucs_static(m, scalar);
+  ASSERT_TRUE(a.converged) << a.failure;
+  ASSERT_TRUE(b.converged) << b.failure;
+  ASSERT_TRUE(c.converged) << c.failure;
+  EXPECT_LE(b.residual, 1e-10);
+  EXPECT_LT(2 * b.cg_iterations, a.cg_iterations);
+  MeasureOptions mo;
+  mo.strain = 1e-4;
+  const UcsMeasurements ma = measure_ucs(m, a.state, mo), mb = measure_ucs(m, b.state, mo),
+                        mc = measure_ucs(m, c.state, mo);
+  EXPECT_NEAR(mb.E_macro / ma.E_macro, 1.0, 1e-8);
+  EXPECT_NEAR(mb.nu_faces / ma.nu_faces, 1.0, 1e-7);
+  EXPECT_NEAR(mc.E_macro / mb.E_macro, 1.0, 1e-9);
+  EXPECT_NEAR(c.iterations, b.iterations, 1);
 }
