@@ -631,6 +631,7 @@ std::string solve_static(const RunContext& ctx, const dem::UcsModel& model, dem:
   so.strain = s.load.strain;
   so.tolerance = s.dem.static_tolerance;
   so.max_iterations = int(s.dem.static_max_iterations);
+  so.restart = int(s.dem.static_restart);
   so.spring_solver = s.dem.static_spring_solver == "direct"      ? dem::SpringSolverKind::direct
                      : s.dem.static_spring_solver == "multigrid" ? dem::SpringSolverKind::multigrid
                      : s.dem.static_spring_solver == "ml"        ? dem::SpringSolverKind::ml

@@ -335,6 +335,10 @@ Scene parse_scene(const nlohmann::json& json, const std::string& source_path) {
     d.static_max_iterations = r.integer("static_max_iterations", 2000);
     JsonReader::require(d.static_max_iterations > 0, r.key_path("static_max_iterations"),
                         "must be > 0, got " + std::to_string(d.static_max_iterations));
+    d.static_restart = r.integer("static_restart", 0);
+    JsonReader::require(d.static_restart >= 0 && d.static_restart <= 1000,
+                        r.key_path("static_restart"),
+                        "must be in [0, 1000], got " + std::to_string(d.static_restart));
     d.static_spring_solver =
         r.choice("static_spring_solver", {"auto", "direct", "multigrid", "ml"}, "auto");
     d.static_gain = r.choice("static_gain", {"auto", "always", "never"}, "auto");

@@ -61,6 +61,7 @@ struct Scene {
     std::string solver = "explicit";  // explicit | static
     double static_tolerance = 1e-10;  // static: GMRES relative residual
     long static_max_iterations = 2000;
+    long static_restart = 0;  // static: Krylov vectors kept between GMRES restarts (0: auto)
     std::string static_spring_solver = "auto";      // auto | direct | multigrid | ml
     std::string static_gain = "auto";               // auto | always | never
     std::string static_krylov = "auto";             // auto | flexible | fixed_point

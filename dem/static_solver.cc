@@ -43,6 +43,9 @@ class LinearNetwork {
  public:
   LinearNetwork(const UcsModel& model, double strain) : model_(model) {
     const std::size_t ns = model.spheres(), nb = model.bonds.size();
+    if (model.sphere_bond_offset.size() != ns + 1 || model.sphere_bonds.size() != 2 * nb)
+      throw std::invalid_argument(
+          "the static solver needs the model's sphere bond lists (index_sphere_bonds)");
     normal_.resize(nb);
     for (std::size_t b = 0; b < nb; ++b)
       normal_[b] = (1.0 / model.bonds.initial_length[b]) * model.offset0[b];
@@ -222,9 +225,14 @@ class LinearNetwork {
         shear && model_.options.shear_source == ModelOptions::ShearSource::strain;
     if (strain_source) displacement_gradients(model_, lag_u, gradient_);
     const double G = shear_modulus(model_.material.E, nu);
-    force.assign(model_.spheres(), Vec3{});
-    stress_sum.assign(model_.spheres(), SymTensor{});
-    for (std::size_t b = 0; b < model_.bonds.size(); ++b) {
+    const long nb = long(model_.bonds.size()), ns = long(model_.spheres());
+    bond_force_.resize(std::size_t(nb));
+    // The bonds in parallel, each writing its own entries; then each sphere gathers its bonds
+    // in bond order (UcsModel::sphere_bonds), the serial loop's sums to the bit whatever the
+    // thread count.
+#pragma omp parallel for schedule(static) if (nb > 20000)
+    for (long bl = 0; bl < nb; ++bl) {
+      const std::size_t b = std::size_t(bl);
       const int i = model_.bonds.i[b], j = model_.bonds.j[b];
       // The explicit kernel's components on the linearised bond: fixed normal, δ_n = −n·Δu,
       // δ_t the tangential part of Δu, and the lagged δ_t from the lagged displacements.
@@ -249,14 +257,32 @@ class LinearNetwork {
       const Vec3 ft = !(shear && extra) ? SpringTangential::force(st)
                       : strain_source   ? StrainShear::force(st)
                                         : StressShear::force(st);
-      const Vec3 f_on_i = ft - fn * st.n;
-      force[i] += f_on_i;
-      force[j] -= f_on_i;
-      const SymTensor nf = stress_contribution(st.n, f_on_i);
-      stress_sum[i] += model_.branch_i[b] * nf;
-      stress_sum[j] += model_.branch_j[b] * nf;
+      bond_force_[b] = ft - fn * st.n;  // on end i
       if (normal_forces) (*normal_forces)[b] = fn;
       if (tangential_forces) (*tangential_forces)[b] = ft;
+    }
+    force.resize(std::size_t(ns));
+    stress_sum.resize(std::size_t(ns));
+#pragma omp parallel for schedule(static) if (nb > 20000)
+    for (long i = 0; i < ns; ++i) {
+      Vec3 f{};
+      SymTensor sum{};
+      for (int k = model_.sphere_bond_offset[std::size_t(i)];
+           k < model_.sphere_bond_offset[std::size_t(i) + 1]; ++k) {
+        const int entry = model_.sphere_bonds[std::size_t(k)];
+        const std::size_t b = std::size_t(entry >= 0 ? entry : ~entry);
+        const Vec3 f_on_i = bond_force_[b];
+        const SymTensor nf = stress_contribution(normal_[b], f_on_i);
+        if (entry >= 0) {
+          f += f_on_i;
+          sum += model_.branch_i[b] * nf;
+        } else {
+          f -= f_on_i;
+          sum += model_.branch_j[b] * nf;
+        }
+      }
+      force[std::size_t(i)] = f;
+      stress_sum[std::size_t(i)] = sum;
     }
     for (std::size_t k = 0; k < model_.wall_bonds.size(); ++k) {
       const WallBond& w = model_.wall_bonds[k];
@@ -301,6 +327,7 @@ class LinearNetwork {
 
   const UcsModel& model_;
   mutable std::vector<std::array<double, 9>> gradient_;
+  mutable std::vector<Vec3> bond_force_;  // of the last forces() pass, on each bond's end i
   std::vector<Vec3> normal_;
   std::vector<long> dof_;
   std::vector<double> prescribed_;
@@ -694,10 +721,22 @@ GmresOutcome flexible_gmres(const Apply& apply, const Precondition& precondition
     return Vector(x + expand(vs, zs));
   };
   // The fixed-point residual of `at`, one tight solve; false when a stagnation ends the run.
-  auto check = [&](const Vector& at) {
+  // `first`: the starting point's, which is far from the tolerance unless the law has no extra
+  // terms (the first update is then exact): a loose solve says which, the tight one follows
+  // only when it is near.
+  auto check = [&](const Vector& at, bool first = false) {
     const Vector r = b - apply(at);
     const double beta = r.norm();
-    const double checked = beta > 0 ? expand(r, precondition(r, check_tolerance)).norm() : 0.0;
+    double checked = 0;
+    if (beta > 0 && first) {
+      checked = expand(r, precondition(r, loose)).norm();
+      if (checked > 1e3 * tolerance * reference) {
+        out.residual = checked / reference;  // an estimate, to 10 %: not the verdict
+        ratio = std::max(ratio, checked / beta);
+        return true;
+      }
+    }
+    if (beta > 0) checked = expand(r, precondition(r, check_tolerance)).norm();
     out.residual = checked / reference;
     if (out.residual <= tolerance) {
       out.converged = true;
@@ -714,7 +753,7 @@ GmresOutcome flexible_gmres(const Apply& apply, const Precondition& precondition
     }
     return true;
   };
-  if (!check(x)) return out;
+  if (!check(x, true)) return out;
   while (out.iterations < max_iterations) {
     const Vector r = b - apply(x);
     const double beta = r.norm();
@@ -834,13 +873,20 @@ StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options)
   GmresOutcome g;
   std::string spring_failure;  // a spring solve that failed: the map could not be applied
   try {
-    const Vector b = map(zero);  // the affine part of the map
-    x = b;                       // one plain update from rest: exact for the standard law
     const bool flexible = options.krylov == StaticKrylov::flexible ||
                           (options.krylov == StaticKrylov::automatic && multigrid);
+    // The affine part of the map, and the start: one plain update from rest, exact for the
+    // standard law. With extra terms the flexible GMRES corrects it anyway: a solve to 1e-3
+    // (its norm, the residual's reference, to about as much).
+    const bool extra_terms = model.options.law.poisson_term || model.options.law.shear_term;
+    if (flexible && extra_terms) map.set_solve_tolerance(std::max(1e-3, tight));
+    const Vector b = map(zero);
+    map.set_solve_tolerance(tight);
+    x = b;
     if (!flexible) {
       auto apply = [&](const Vector& y) -> Vector { return y - map.linear(y); };
-      g = gmres(apply, b, x, options.tolerance, options.max_iterations, options.restart);
+      g = gmres(apply, b, x, options.tolerance, options.max_iterations,
+                options.restart > 0 ? options.restart : 60);
     } else {
       g = flexible_gmres([&](const Vector& y) { return map.equilibrium_operator(y); },
                          [&](const Vector& v, double tolerance) {
@@ -849,7 +895,7 @@ StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options)
                          [&](const Vector& v, const Vector& z) { return map.expand(v, z); },
                          map.equilibrium_rhs(), b.norm(), x, options.tolerance,
                          std::max(options.preconditioner_tolerance, tight), tight,
-                         options.max_iterations, options.restart);
+                         options.max_iterations, options.restart > 0 ? options.restart : 20);
     }
   } catch (const SpringSolveError& e) {
     spring_failure = e.what();

@@ -47,7 +47,10 @@ struct StaticOptions {
   double strain = 1e-4;       // imposed compressive strain ε_z (shortening positive)
   double tolerance = 1e-10;   // GMRES: relative residual of the fixed-point equations
   int max_iterations = 2000;  // GMRES iterations in all (each one costs one sparse solve)
-  int restart = 60;           // Krylov vectors kept between restarts
+  // Krylov vectors kept between restarts; 0: 60 for the fixed-point GMRES, 20 for the flexible
+  // one, whose vectors are a third larger (12 numbers a sphere against 9) and which took the
+  // same 34 iterations at 20 as at 60 on the 123k-sphere staggered cube (71 at 10).
+  int restart = 0;
   StaticKrylov krylov = StaticKrylov::automatic;
   double preconditioner_tolerance = 1e-1;  // flexible: the spring solves' relative tolerance
   int gain_iterations = 40;                // power iterations for the gain estimate at most

@@ -418,3 +418,32 @@ TEST(StaticMultigrid, FlexibleGmresEqualsTheFixedPointOne) {
   EXPECT_NEAR(mc.E_macro / mb.E_macro, 1.0, 1e-9);
   EXPECT_NEAR(c.iterations, b.iterations, 1);
 }
+
+// The whole static run with multigrid, its first level in blocks and its force passes gathered
+// per sphere, gives the same bits on 1 and on 2 threads (sizes above both parallel thresholds).
+TEST(StaticMultigrid, ResultDoesNotDependOnTheThreadCount) {
+#ifdef _OPENMP
+  const UcsModel m = improved_model(staggered_packing({{0.2, 0.2, 0.2}}, 0.01, 0.01), 0.2);
+  ASSERT_GT(m.bonds.size(), 20000u);
+  ASSERT_GT(m.spheres(), 4096u);
+  StaticOptions o;
+  o.spring_solver = SpringSolverKind::multigrid;
+  const int threads = omp_get_max_threads();
+  omp_set_num_threads(1);
+  const StaticResult a = run_ucs_static(m, o);
+  omp_set_num_threads(2);
+  const StaticResult b = run_ucs_static(m, o);
+  omp_set_num_threads(threads);
+  ASSERT_TRUE(a.converged) << a.failure;
+  EXPECT_EQ(a.iterations, b.iterations);
+  EXPECT_EQ(a.cg_iterations, b.cg_iterations);
+  EXPECT_EQ(a.residual, b.residual);
+  for (std::size_t i = 0; i < a.state.u.size(); ++i) {
+    ASSERT_EQ(a.state.u[i].x, b.state.u[i].x) << i;
+    ASSERT_EQ(a.state.u[i].y, b.state.u[i].y) << i;
+    ASSERT_EQ(a.state.u[i].z, b.state.u[i].z) << i;
+  }
+#else
+  GTEST_SKIP() << "built without OpenMP";
+#endif
+}
