@@ -602,6 +602,31 @@ struct GmresOutcome {
   bool stagnated = false;  // three restart cycles in a row gained less than 10 % each
 };
 
+// One Arnoldi step of GMRES: w = A v_k orthogonalised against V (modified Gram-Schmidt) into
+// v_{k+1} and column k of H, which the previous Givens rotations and a new one (cs, sn) make
+// upper triangular; g, the rotated right-hand side, then holds the residual estimate in k + 1.
+void arnoldi_step(Vector& w, int k, std::vector<Vector>& V, Eigen::MatrixXd& H, Vector& cs,
+                  Vector& sn, Vector& g) {
+  for (int i = 0; i <= k; ++i) {
+    H(i, k) = w.dot(V[i]);
+    w -= H(i, k) * V[i];
+  }
+  H(k + 1, k) = w.norm();
+  V[k + 1] = H(k + 1, k) > 0 ? Vector(w / H(k + 1, k)) : Vector(w);
+  for (int i = 0; i < k; ++i) {
+    const double t = cs(i) * H(i, k) + sn(i) * H(i + 1, k);
+    H(i + 1, k) = -sn(i) * H(i, k) + cs(i) * H(i + 1, k);
+    H(i, k) = t;
+  }
+  const double rho = std::hypot(H(k, k), H(k + 1, k));
+  cs(k) = rho > 0 ? H(k, k) / rho : 1.0;
+  sn(k) = rho > 0 ? H(k + 1, k) / rho : 0.0;
+  H(k, k) = rho;
+  H(k + 1, k) = 0;
+  g(k + 1) = -sn(k) * g(k);
+  g(k) = cs(k) * g(k);
+}
+
 template <class Apply>
 GmresOutcome gmres(const Apply& apply, const Vector& b, Vector& x, double tolerance,
                    int max_iterations, int restart) {
@@ -641,24 +666,7 @@ GmresOutcome gmres(const Apply& apply, const Vector& b, Vector& x, double tolera
     for (; k < m && out.iterations < max_iterations; ++k) {
       ++out.iterations;
       Vector w = apply(V[k]);
-      for (int i = 0; i <= k; ++i) {
-        H(i, k) = w.dot(V[i]);
-        w -= H(i, k) * V[i];
-      }
-      H(k + 1, k) = w.norm();
-      V[k + 1] = H(k + 1, k) > 0 ? Vector(w / H(k + 1, k)) : Vector(w);
-      for (int i = 0; i < k; ++i) {
-        const double t = cs(i) * H(i, k) + sn(i) * H(i + 1, k);
-        H(i + 1, k) = -sn(i) * H(i, k) + cs(i) * H(i + 1, k);
-        H(i, k) = t;
-      }
-      const double rho = std::hypot(H(k, k), H(k + 1, k));
-      cs(k) = rho > 0 ? H(k, k) / rho : 1.0;
-      sn(k) = rho > 0 ? H(k + 1, k) / rho : 0.0;
-      H(k, k) = rho;
-      H(k + 1, k) = 0;
-      g(k + 1) = -sn(k) * g(k);
-      g(k) = cs(k) * g(k);
+      arnoldi_step(w, k, V, H, cs, sn, g);
       out.residual = std::abs(g(k + 1)) / bnorm;
       if (out.residual <= tolerance || H(k, k) == 0) {
         ++k;
@@ -766,24 +774,7 @@ GmresOutcome flexible_gmres(const Apply& apply, const Precondition& precondition
       ++out.iterations;
       Z[k] = precondition(V[k], loose);
       Vector w = apply(expand(V[k], Z[k]));
-      for (int i = 0; i <= k; ++i) {
-        H(i, k) = w.dot(V[i]);
-        w -= H(i, k) * V[i];
-      }
-      H(k + 1, k) = w.norm();
-      V[k + 1] = H(k + 1, k) > 0 ? Vector(w / H(k + 1, k)) : Vector(w);
-      for (int i = 0; i < k; ++i) {
-        const double t = cs(i) * H(i, k) + sn(i) * H(i + 1, k);
-        H(i + 1, k) = -sn(i) * H(i, k) + cs(i) * H(i + 1, k);
-        H(i, k) = t;
-      }
-      const double rho = std::hypot(H(k, k), H(k + 1, k));
-      cs(k) = rho > 0 ? H(k, k) / rho : 1.0;
-      sn(k) = rho > 0 ? H(k + 1, k) / rho : 0.0;
-      H(k, k) = rho;
-      H(k + 1, k) = 0;
-      g(k + 1) = -sn(k) * g(k);
-      g(k) = cs(k) * g(k);
+      arnoldi_step(w, k, V, H, cs, sn, g);
       // A tenth of the tolerance: the ratio still grows between checks.
       if (std::abs(g(k + 1)) * ratio <= 0.1 * tolerance * reference || H(k, k) == 0) {
         const Vector trial = advanced(k + 1);
