@@ -573,6 +573,8 @@ dem::ModelOptions model_options(const Scene& scene) {
   mo.bond_damping_ratio = d.bond_damping_ratio;
   mo.platen_contact =
       d.platen_contact == "cells" ? dem::PlatenContact::cells : dem::PlatenContact::centres;
+  // The static UCS solve never runs the explicit kernel (the struck bar always does).
+  mo.kernel_data = !(d.solver == "static" && scene.load.kind == "ucs");
   return mo;
 }
 

@@ -573,6 +573,10 @@ void run_bond_kernel(const UcsModel& model, DemState& state, double dt, bool sto
   const BondKernel& kernel = model.kernel;
   const KernelSchedule& schedule = model.schedule;
   const long ns = long(model.spheres()), nb = long(model.bonds.size());
+  if (model.bond_records.size() != std::size_t(nb) ||
+      model.sphere_bond_ends.size() != 2 * std::size_t(nb))
+    throw std::logic_error(
+        "the bond kernel needs the model's kernel data (ModelOptions::kernel_data)");
   kernel.prepare(model, state);
   if (schedule.own_bond_offset.empty()) {
     // Bonds in no particular order: all the bonds, then all the spheres.

@@ -46,9 +46,6 @@ class LinearNetwork {
     if (model.sphere_bond_offset.size() != ns + 1 || model.sphere_bonds.size() != 2 * nb)
       throw std::invalid_argument(
           "the static solver needs the model's sphere bond lists (index_sphere_bonds)");
-    normal_.resize(nb);
-    for (std::size_t b = 0; b < nb; ++b)
-      normal_[b] = (1.0 / model.bonds.initial_length[b]) * model.offset0[b];
     const bool bonded = model.options.platens == Platens::bonded;
     const double travel = 0.5 * strain * model.platen_gap;
     dof_.assign(3 * ns, -1);
@@ -69,7 +66,11 @@ class LinearNetwork {
   }
 
   long free_count() const { return free_count_; }
-  Vec3 normal(std::size_t bond) const { return normal_[bond]; }
+  // The bond's fixed normal, computed where it is read: stored, it would take 24 bytes a bond
+  // (166 MB at 10^6 spheres) for one multiplication saved.
+  Vec3 normal(std::size_t bond) const {
+    return (1.0 / model_.bonds.initial_length[bond]) * model_.offset0[bond];
+  }
   long dof(std::size_t sphere, int component) const { return dof_[3 * sphere + component]; }
 
   // Full displacement field: the free values (in metres) plus the prescribed platen motion, or
@@ -130,7 +131,7 @@ class LinearNetwork {
     }
     const double wall_kt_factor = model_.options.platens == Platens::bonded ? 1.0 : 0.0;
     auto bond_entry = [this](std::size_t b, int r, int c) {
-      const Vec3 n = normal_[b];
+      const Vec3 n = normal(b);
       const double kn = model_.kn[b], kt = model_.kt[b];
       return (kn - kt) * n[r] * n[c] + (r == c ? kt : 0.0);
     };
@@ -237,7 +238,7 @@ class LinearNetwork {
       // The explicit kernel's components on the linearised bond: fixed normal, δ_n = −n·Δu,
       // δ_t the tangential part of Δu, and the lagged δ_t from the lagged displacements.
       BondState st;
-      st.n = normal_[b];
+      st.n = normal(b);
       const Vec3 du = u[j] - u[i];
       const double stretch = dot(st.n, du);
       st.indentation = -stretch;
@@ -272,7 +273,7 @@ class LinearNetwork {
         const int entry = model_.sphere_bonds[std::size_t(k)];
         const std::size_t b = std::size_t(entry >= 0 ? entry : ~entry);
         const Vec3 f_on_i = bond_force_[b];
-        const SymTensor nf = stress_contribution(normal_[b], f_on_i);
+        const SymTensor nf = stress_contribution(normal(b), f_on_i);
         if (entry >= 0) {
           f += f_on_i;
           sum += model_.branch_i[b] * nf;
@@ -328,7 +329,6 @@ class LinearNetwork {
   const UcsModel& model_;
   mutable std::vector<std::array<double, 9>> gradient_;
   mutable std::vector<Vec3> bond_force_;  // of the last forces() pass, on each bond's end i
-  std::vector<Vec3> normal_;
   std::vector<long> dof_;
   std::vector<double> prescribed_;
   long free_count_ = 0;
@@ -485,7 +485,11 @@ class FixedPointMap {
   // A = −R_lin and its right-hand side b = R(0), so A x = b is R(x) = 0. Applying A costs one
   // force pass and no spring solve.
   Vector equilibrium_rhs() const { return equilibrium(Vector::Zero(size()), true); }
-  Vector equilibrium_operator(const Vector& x) const { return -equilibrium(x, false); }
+  Vector equilibrium_operator(const Vector& x) const {
+    Vector minus = equilibrium(x, false);
+    minus *= -1.0;  // in place: `return -equilibrium(...)` would hold a second vector
+    return minus;
+  }
 
   // The preconditioner M ≈ A⁻¹ that drops the extra terms' couplings: z_u = K⁻¹ D v_u, solved
   // to `tolerance`, returned alone (the flexible GMRES keeps only it beside v) ...
@@ -605,14 +609,17 @@ struct GmresOutcome {
 // One Arnoldi step of GMRES: w = A v_k orthogonalised against V (modified Gram-Schmidt) into
 // v_{k+1} and column k of H, which the previous Givens rotations and a new one (cs, sn) make
 // upper triangular; g, the rotated right-hand side, then holds the residual estimate in k + 1.
-void arnoldi_step(Vector& w, int k, std::vector<Vector>& V, Eigen::MatrixXd& H, Vector& cs,
+// V's vectors in double or single precision (`Basis`), the sums in double either way.
+template <class Basis>
+void arnoldi_step(Vector& w, int k, std::vector<Basis>& V, Eigen::MatrixXd& H, Vector& cs,
                   Vector& sn, Vector& g) {
   for (int i = 0; i <= k; ++i) {
-    H(i, k) = w.dot(V[i]);
-    w -= H(i, k) * V[i];
+    H(i, k) = w.dot(V[i].template cast<double>());
+    w -= H(i, k) * V[i].template cast<double>();
   }
   H(k + 1, k) = w.norm();
-  V[k + 1] = H(k + 1, k) > 0 ? Vector(w / H(k + 1, k)) : Vector(w);
+  if (H(k + 1, k) > 0) w /= H(k + 1, k);
+  V[k + 1] = w.template cast<typename Basis::Scalar>();
   for (int i = 0; i < k; ++i) {
     const double t = cs(i) * H(i, k) + sn(i) * H(i + 1, k);
     H(i + 1, k) = -sn(i) * H(i, k) + cs(i) * H(i + 1, k);
@@ -695,11 +702,12 @@ GmresOutcome gmres(const Apply& apply, const Vector& b, Vector& x, double tolera
 // fixed-point tolerance translated by the ratio ‖M r‖ / ‖r‖, which the checks measure (it
 // grows as r loses its rough part); a check that fails leaves the Krylov basis as it was.
 // `reference`: the norm the fixed-point residual is relative to (the map's affine part).
-template <class Apply, class Precondition, class Expand>
+template <class Basis, class Apply, class Precondition, class Expand>
 GmresOutcome flexible_gmres(const Apply& apply, const Precondition& precondition,
                             const Expand& expand, const Vector& b, double reference, Vector& x,
                             double tolerance, double loose, double tight, int max_iterations,
                             int restart) {
+  using Scalar = typename Basis::Scalar;
   GmresOutcome out;
   if (reference == 0 || b.norm() == 0) {
     x.setZero();
@@ -707,7 +715,7 @@ GmresOutcome flexible_gmres(const Apply& apply, const Precondition& precondition
     return out;
   }
   const int m = std::max(1, restart);
-  std::vector<Vector> V(m + 1), Z(m);
+  std::vector<Basis> V(m + 1), Z(m);
   Eigen::MatrixXd H = Eigen::MatrixXd::Zero(m + 1, m);
   Vector cs(m), sn(m), g(m + 1);
   double ratio = 1;  // ‖M r‖ / ‖r‖ at the last check
@@ -723,10 +731,13 @@ GmresOutcome flexible_gmres(const Apply& apply, const Precondition& precondition
     const Vector y = H.topLeftCorner(k, k).triangularView<Eigen::Upper>().solve(g.head(k));
     Vector vs = Vector::Zero(b.size()), zs = Vector::Zero(Z[0].size());
     for (int i = 0; i < k; ++i) {
-      vs += y(i) * V[i];
-      zs += y(i) * Z[i];
+      vs += y(i) * V[i].template cast<double>();
+      zs += y(i) * Z[i].template cast<double>();
     }
-    return Vector(x + expand(vs, zs));
+    Vector z = expand(vs, zs);
+    Vector().swap(vs);  // the sums go before the sum with x is formed
+    z += x;
+    return z;
   };
   // The fixed-point residual of `at`, one tight solve; false when a stagnation ends the run.
   // `first`: the starting point's, which is far from the tolerance unless the law has no extra
@@ -765,15 +776,21 @@ GmresOutcome flexible_gmres(const Apply& apply, const Precondition& precondition
   while (out.iterations < max_iterations) {
     const Vector r = b - apply(x);
     const double beta = r.norm();
-    V[0] = r / beta;
+    V[0] = (r / beta).template cast<Scalar>();
     g.setZero();
     g(0) = beta;
     int k = 0;
     bool go_on = true;
     for (; k < m && out.iterations < max_iterations && go_on; ++k) {
       ++out.iterations;
-      Z[k] = precondition(V[k], loose);
-      Vector w = apply(expand(V[k], Z[k]));
+      Vector z;  // the whole of z_k, built in its own scope: v_k in double lives only there
+      {
+        const Vector v = V[k].template cast<double>();
+        Z[k] = precondition(v, loose).template cast<Scalar>();
+        z = expand(v, Z[k].template cast<double>());
+      }
+      Vector w = apply(z);
+      Vector().swap(z);
       arnoldi_step(w, k, V, H, cs, sn, g);
       // A tenth of the tolerance: the ratio still grows between checks.
       if (std::abs(g(k + 1)) * ratio <= 0.1 * tolerance * reference || H(k, k) == 0) {
@@ -857,10 +874,9 @@ StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options)
   const double tight = std::clamp(1e-2 * options.tolerance, 1e-14, 1e-8);
   map.set_solve_tolerance(tight);
   r.equations = map.size();
-  const Vector zero = Vector::Zero(map.size());
 
   const auto solve_start = Clock::now();
-  Vector x = zero;
+  Vector x = Vector::Zero(map.size());
   GmresOutcome g;
   std::string spring_failure;  // a spring solve that failed: the map could not be applied
   try {
@@ -871,22 +887,27 @@ StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options)
     // (its norm, the residual's reference, to about as much).
     const bool extra_terms = model.options.law.poisson_term || model.options.law.shear_term;
     if (flexible && extra_terms) map.set_solve_tolerance(std::max(1e-3, tight));
-    const Vector b = map(zero);
+    x = map(x);
     map.set_solve_tolerance(tight);
-    x = b;
     if (!flexible) {
+      const Vector b = x;
       auto apply = [&](const Vector& y) -> Vector { return y - map.linear(y); };
       g = gmres(apply, b, x, options.tolerance, options.max_iterations,
                 options.restart > 0 ? options.restart : 60);
     } else {
-      g = flexible_gmres([&](const Vector& y) { return map.equilibrium_operator(y); },
-                         [&](const Vector& v, double tolerance) {
-                           return map.precondition_displacements(v, tolerance);
-                         },
-                         [&](const Vector& v, const Vector& z) { return map.expand(v, z); },
-                         map.equilibrium_rhs(), b.norm(), x, options.tolerance,
-                         std::max(options.preconditioner_tolerance, tight), tight,
-                         options.max_iterations, options.restart > 0 ? options.restart : 20);
+      const double reference = x.norm();  // of the map's affine part
+      auto run = [&](auto basis) {
+        return flexible_gmres<decltype(basis)>(
+            [&](const Vector& y) { return map.equilibrium_operator(y); },
+            [&](const Vector& v, double tolerance) {
+              return map.precondition_displacements(v, tolerance);
+            },
+            [&](const Vector& v, const Vector& z) { return map.expand(v, z); },
+            map.equilibrium_rhs(), reference, x, options.tolerance,
+            std::max(options.preconditioner_tolerance, tight), tight, options.max_iterations,
+            options.restart > 0 ? options.restart : 20);
+      };
+      g = options.single_precision_basis ? run(Eigen::VectorXf()) : run(Vector());
     }
   } catch (const SpringSolveError& e) {
     spring_failure = e.what();

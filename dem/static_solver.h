@@ -53,7 +53,13 @@ struct StaticOptions {
   int restart = 0;
   StaticKrylov krylov = StaticKrylov::automatic;
   double preconditioner_tolerance = 1e-1;  // flexible: the spring solves' relative tolerance
-  int gain_iterations = 40;                // power iterations for the gain estimate at most
+  // flexible: its Krylov vectors v_k and z_k kept in single precision (half the 2 GB they take
+  // at 10^6 spheres). z_k is rounded before A is applied to it, so it is exactly the
+  // preconditioned vector; only v_k's rounding perturbs the Arnoldi relation, at 6e-8 of each
+  // restart cycle's residual, well above what a cycle gains. The answer is judged as always, by
+  // the fixed-point residual recomputed in double.
+  bool single_precision_basis = true;
+  int gain_iterations = 40;  // power iterations for the gain estimate at most
   GainEstimate gain = GainEstimate::automatic;
   // > 0: the leading eigenvalues of the lagged update (its linear part), by Arnoldi.
   int spectrum = 0;

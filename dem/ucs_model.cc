@@ -185,14 +185,19 @@ void index_sphere_bonds(UcsModel& m) {
   for (std::size_t s = 0; s < ns; ++s)
     m.sphere_bond_offset[s + 1] = m.sphere_bond_offset[s] + m.coordination[s];
   m.sphere_bonds.resize(2 * nb);
-  m.sphere_bond_ends.resize(2 * nb);
   std::vector<int> next(m.sphere_bond_offset.begin(), m.sphere_bond_offset.end() - 1);
   for (std::size_t b = 0; b < nb; ++b) {
     const int ki = next[std::size_t(m.bonds.i[b])]++, kj = next[std::size_t(m.bonds.j[b])]++;
     m.sphere_bonds[std::size_t(ki)] = int(b);
     m.sphere_bonds[std::size_t(kj)] = ~int(b);
-    m.sphere_bond_ends[std::size_t(ki)] = {int(b), 1.0f, m.branch_i[b]};
-    m.sphere_bond_ends[std::size_t(kj)] = {int(b), -1.0f, m.branch_j[b]};
+  }
+  if (!m.options.kernel_data) return;
+  m.sphere_bond_ends.resize(2 * nb);
+  for (std::size_t k = 0; k < 2 * nb; ++k) {
+    const int entry = m.sphere_bonds[k];
+    const std::size_t b = std::size_t(entry >= 0 ? entry : ~entry);
+    m.sphere_bond_ends[k] = entry >= 0 ? SphereBondEnd{int(b), 1.0f, m.branch_i[b]}
+                                       : SphereBondEnd{int(b), -1.0f, m.branch_j[b]};
   }
   m.bond_records.resize(nb);
   for (std::size_t b = 0; b < nb; ++b)

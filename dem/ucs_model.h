@@ -73,6 +73,10 @@ struct ModelOptions {
   // γ of a dashpot c = 2 γ √(m k) on every bond, m the pair's reduced mass (0: no dashpot).
   double bond_damping_ratio = 0.0;
   PlatenContact platen_contact = PlatenContact::centres;
+  // The explicit kernel's packed bond records, per-end entries and schedule (96 bytes a bond,
+  // 0.66 GB at 10^6 spheres): the static solver reads none of them, and builds its model
+  // without (run_bond_kernel refuses such a model).
+  bool kernel_data = true;
 };
 
 // A sphere joined to a platen through its cell's face on the platen plane (platen_contact =

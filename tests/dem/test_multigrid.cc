@@ -8,6 +8,7 @@
 #include <cmath>
 
 #include "dem/area_models.h"
+#include "dem/explicit_solver.h"
 #include "dem/measure.h"
 #include "dem/multigrid.h"
 #include "dem/random_packing.h"
@@ -417,6 +418,55 @@ TEST(StaticMultigrid, FlexibleGmresEqualsTheFixedPointOne) {
   EXPECT_NEAR(mb.nu_faces / ma.nu_faces, 1.0, 1e-7);
   EXPECT_NEAR(mc.E_macro / mb.E_macro, 1.0, 1e-9);
   EXPECT_NEAR(c.iterations, b.iterations, 1);
+}
+
+// The flexible GMRES's basis in single precision reaches the fixed point the double basis
+// reaches: the rounding only perturbs the Arnoldi relation, and the verdict is the fixed-point
+// residual recomputed in double. A model built without the explicit kernel's data (as the
+// pipeline builds it for the static solver) gives the same bits, and the kernel refuses it.
+TEST(StaticMultigrid, SinglePrecisionBasisReachesTheSameFixedPoint) {
+  const Packing p = staggered_packing({{0.1, 0.1, 0.1}}, 0.01, 0.01);
+  const UcsModel m = improved_model(p, 0.2);
+  StaticOptions single, twice;
+  for (StaticOptions* o : {&single, &twice}) {
+    o->spring_solver = SpringSolverKind::multigrid;
+    o->krylov = StaticKrylov::flexible;
+    o->multigrid.coarsest_unknowns = 100;
+  }
+  twice.single_precision_basis = false;
+  const StaticResult a = run_ucs_static(m, twice), b = run_ucs_static(m, single);
+  ASSERT_TRUE(a.converged) << a.failure;
+  ASSERT_TRUE(b.converged) << b.failure;
+  EXPECT_LE(b.residual, 1e-10);
+  EXPECT_LE(b.iterations, a.iterations + 3);
+  double largest = 0, difference = 0;
+  for (std::size_t i = 0; i < a.state.u.size(); ++i) {
+    largest = std::max(largest, norm(a.state.u[i]));
+    difference = std::max(difference, norm(a.state.u[i] - b.state.u[i]));
+  }
+  EXPECT_LE(difference, 1e-7 * largest);
+  MeasureOptions mo;
+  mo.strain = 1e-4;
+  const UcsMeasurements ma = measure_ucs(m, a.state, mo), mb = measure_ucs(m, b.state, mo);
+  EXPECT_NEAR(mb.E_macro / ma.E_macro, 1.0, 1e-9);
+  EXPECT_NEAR(mb.nu_faces / ma.nu_faces, 1.0, 1e-8);
+
+  const BondList bonds = find_bonds(p, 1e-6);
+  ModelOptions lean;
+  lean.kernel_data = false;
+  const UcsModel without =
+      make_ucs_model(p, bonds, bond_areas(p, bonds, AreaOptions{}), Material{1e9, 0.2, 2500}, lean);
+  EXPECT_TRUE(without.bond_records.empty());
+  EXPECT_TRUE(without.sphere_bond_ends.empty());
+  EXPECT_EQ(without.sphere_bonds, m.sphere_bonds);
+  const StaticResult c = run_ucs_static(without, single);
+  ASSERT_EQ(c.iterations, b.iterations);
+  for (std::size_t i = 0; i < b.state.u.size(); ++i) {
+    ASSERT_EQ(c.state.u[i].x, b.state.u[i].x) << i;
+    ASSERT_EQ(c.state.u[i].z, b.state.u[i].z) << i;
+  }
+  DemState s = initial_state(without);
+  EXPECT_THROW(evaluate_bond_forces(without, s, 0.0), std::logic_error);
 }
 
 // The whole static run with multigrid, its first level in blocks and its force passes gathered
