@@ -56,8 +56,8 @@ struct StaticOptions {
   // flexible: its Krylov vectors v_k and z_k kept in single precision (half the 2 GB they take
   // at 10^6 spheres). z_k is rounded before A is applied to it, so it is exactly the
   // preconditioned vector; only v_k's rounding perturbs the Arnoldi relation, at 6e-8 of each
-  // restart cycle's residual, well above what a cycle gains. The answer is judged as always, by
-  // the fixed-point residual recomputed in double.
+  // restart cycle's residual, far below the residual a cycle ends at. The answer is judged as
+  // always, by the fixed-point residual recomputed in double.
   bool single_precision_basis = true;
   int gain_iterations = 40;  // power iterations for the gain estimate at most
   GainEstimate gain = GainEstimate::automatic;

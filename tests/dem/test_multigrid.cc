@@ -201,9 +201,8 @@ TEST(SpringMultigrid, AnIndefiniteMatrixFailsFastAndLoudly) {
 
 namespace {
 
-UcsModel improved_model(const Packing& p, double nu) {
+UcsModel improved_model(const Packing& p, double nu, const ModelOptions& o = {}) {
   const BondList b = find_bonds(p, 1e-6);
-  ModelOptions o;
   return make_ucs_model(p, b, bond_areas(p, b, AreaOptions{}), Material{1e9, nu, 2500}, o);
 }
 
@@ -451,11 +450,9 @@ TEST(StaticMultigrid, SinglePrecisionBasisReachesTheSameFixedPoint) {
   EXPECT_NEAR(mb.E_macro / ma.E_macro, 1.0, 1e-9);
   EXPECT_NEAR(mb.nu_faces / ma.nu_faces, 1.0, 1e-8);
 
-  const BondList bonds = find_bonds(p, 1e-6);
   ModelOptions lean;
   lean.kernel_data = false;
-  const UcsModel without =
-      make_ucs_model(p, bonds, bond_areas(p, bonds, AreaOptions{}), Material{1e9, 0.2, 2500}, lean);
+  const UcsModel without = improved_model(p, 0.2, lean);
   EXPECT_TRUE(without.bond_records.empty());
   EXPECT_TRUE(without.sphere_bond_ends.empty());
   EXPECT_EQ(without.sphere_bonds, m.sphere_bonds);
