@@ -12,6 +12,29 @@ namespace {
 using Vector = Eigen::VectorXd;
 using RowMatrix = Eigen::SparseMatrix<double, Eigen::RowMajor>;
 
+// Scalar row access for the setup, on compressed rows or on the first level's blocks.
+template <class Visit>
+void for_each_entry(const RowMatrix& A, Eigen::Index i, Visit&& visit) {
+  for (RowMatrix::InnerIterator it(A, i); it; ++it) visit(it.col(), it.value());
+}
+template <class Visit>
+void for_each_entry(const SymmetricBlockMatrix& A, Eigen::Index i, Visit&& visit) {
+  A.for_each_in_row(long(i),
+                    [&visit](long column, double value) { visit(Eigen::Index(column), value); });
+}
+double diagonal_entry(const RowMatrix& A, Eigen::Index i) {
+  return A.coeff(i, i);
+}
+double diagonal_entry(const SymmetricBlockMatrix& A, Eigen::Index i) {
+  return A.diagonal(long(i));
+}
+Eigen::Index row_count(const RowMatrix& A) {
+  return A.rows();
+}
+Eigen::Index row_count(const SymmetricBlockMatrix& A) {
+  return Eigen::Index(A.rows());
+}
+
 struct Aggregation {
   std::vector<int> of;  // aggregate of each unknown
   int count = 0;
@@ -102,12 +125,14 @@ class RowAccumulator {
 // Row r of C = row rows[r] of A B, into storage of the exact size (a first pass counts): Eigen's
 // product of row-major matrices holds three copies of its result (unsorted, its transpose, the
 // result).
-void rows_product(const RowMatrix& A, const std::vector<int>& rows, const RowMatrix& B,
+template <class Rows>
+void rows_product(const Rows& A, const std::vector<int>& rows, const RowMatrix& B,
                   RowAccumulator& row, RowMatrix& C) {
   auto scatter = [&](int i) {
     row.clear();
-    for (RowMatrix::InnerIterator a(A, i); a; ++a)
-      for (RowMatrix::InnerIterator b(B, a.col()); b; ++b) row.add(b.col(), b.value() * a.value());
+    for_each_entry(A, i, [&](Eigen::Index k, double a) {
+      for (RowMatrix::InnerIterator b(B, k); b; ++b) row.add(b.col(), b.value() * a);
+    });
   };
   Eigen::Index entries = 0;
   for (int i : rows) {
@@ -158,10 +183,10 @@ void concatenate(std::vector<RowBlock>& blocks, Eigen::Index cols, RowMatrix& G)
 // of it is not. The rows of A P and the sums of G are those of the two products one after the
 // other (each G_IJ sums over the fine rows in increasing order), so G is the same to the bit; a
 // fine row read by two blocks is computed twice.
-void galerkin_product(const RowMatrix& A, const RowMatrix& P, long block_rows_at_least,
-                      RowMatrix& G) {
+template <class Rows>
+void galerkin_product(const Rows& A, const RowMatrix& P, long block_rows_at_least, RowMatrix& G) {
   const RowMatrix R = P.transpose();
-  const Eigen::Index n = A.rows(), coarse = P.cols();
+  const Eigen::Index n = row_count(A), coarse = P.cols();
   const std::size_t block_rows = std::size_t(std::max(long(n) / 8 + 1, block_rows_at_least));
   RowAccumulator fine_row(coarse), coarse_row(coarse);
   std::vector<Eigen::Index> seen(std::size_t(n), -1);   // the block that last read fine row i
@@ -305,8 +330,109 @@ SymmetricBlockMatrix::SymmetricBlockMatrix(const RowMatrix& A, const std::vector
       }
     }
   }
+  index_dofs();
+}
+
+void SymmetricBlockMatrix::index_dofs() {
+  const long nodes = long(row_start_.size()) - 1;
+  dof_of_.assign(std::size_t(3 * std::max(nodes, 0L)), -1);
+  for (std::size_t d = 0; d < node_dof_.size(); ++d) dof_of_[std::size_t(node_dof_[d])] = long(d);
   x3_ = Eigen::VectorXd::Zero(3 * nodes);
   y3_ = Eigen::VectorXd::Zero(3 * nodes);
+}
+
+SymmetricBlockMatrix SymmetricBlockMatrix::from_lower(const Eigen::SparseMatrix<double>& lower,
+                                                      const std::vector<long>& node_dof) {
+  using ColMatrix = Eigen::SparseMatrix<double>;
+  const Eigen::Index n = lower.rows();
+  if (lower.cols() != n || Eigen::Index(node_dof.size()) != n)
+    throw std::invalid_argument("block matrix: matrix and numbering disagree in size");
+  for (std::size_t d = 1; d < node_dof.size(); ++d)
+    if (!(node_dof[d] > node_dof[d - 1]))
+      throw std::invalid_argument("block matrix: the node numbering is not increasing");
+  if (n > 0 && node_dof.front() < 0)
+    throw std::invalid_argument("block matrix: a negative node numbering");
+  SymmetricBlockMatrix m;
+  m.node_dof_ = node_dof;
+  const long nodes = n > 0 ? node_dof.back() / 3 + 1 : 0;
+  std::vector<long> first(std::size_t(nodes) + 1, n);
+  for (Eigen::Index d = n - 1; d >= 0; --d) first[std::size_t(node_dof[d] / 3)] = d;
+  for (long i = nodes - 1; i >= 0; --i) first[i] = std::min(first[i], first[i + 1]);
+  // The lower triangle's block pattern at node c: the nodes r >= c its columns reach.
+  std::vector<int> reach;
+  auto lower_neighbours = [&](long c) {
+    reach.clear();
+    for (long d = first[c]; d < first[c + 1]; ++d)
+      for (ColMatrix::InnerIterator it(lower, d); it; ++it)
+        if (it.row() >= d) reach.push_back(int(node_dof[std::size_t(it.row())] / 3));
+    std::sort(reach.begin(), reach.end());
+    reach.erase(std::unique(reach.begin(), reach.end()), reach.end());
+  };
+  // Node i's blocks: the nodes j < i whose lower pattern reaches i, then its own lower pattern
+  // (ascending either way, as the scalar rows give them).
+  std::vector<long> count(std::size_t(nodes), 0);
+  for (long c = 0; c < nodes; ++c) {
+    lower_neighbours(c);
+    count[std::size_t(c)] += long(reach.size());
+    for (int r : reach)
+      if (r != c) ++count[std::size_t(r)];
+  }
+  m.row_start_.assign(std::size_t(nodes) + 1, 0);
+  for (long i = 0; i < nodes; ++i) m.row_start_[i + 1] = m.row_start_[i] + count[std::size_t(i)];
+  m.column_.resize(std::size_t(m.row_start_.back()));
+  m.value_.assign(std::size_t(m.row_start_.back()), {0, 0, 0, 0, 0, 0});
+  std::vector<long> cursor(m.row_start_.begin(), m.row_start_.end() - 1);
+  std::vector<std::array<double, 9>> full;  // A(r a, c b) at [3a + b], for each r reached
+  std::vector<std::array<char, 9>> seen;
+  static constexpr int row_of[6] = {0, 1, 2, 1, 0, 0}, col_of[6] = {0, 1, 2, 2, 2, 1};
+  for (long c = 0; c < nodes; ++c) {
+    lower_neighbours(c);
+    full.assign(reach.size(), std::array<double, 9>{});
+    seen.assign(reach.size(), std::array<char, 9>{});
+    for (long d = first[c]; d < first[c + 1]; ++d) {
+      const int b = int(node_dof[std::size_t(d)] % 3);
+      for (ColMatrix::InnerIterator it(lower, d); it; ++it) {
+        if (it.row() < d) continue;
+        const long rd = node_dof[std::size_t(it.row())];
+        const std::size_t k =
+            std::size_t(std::lower_bound(reach.begin(), reach.end(), int(rd / 3)) - reach.begin());
+        full[k][std::size_t(3 * (rd % 3) + b)] = it.value();
+        seen[k][std::size_t(3 * (rd % 3) + b)] = 1;
+      }
+    }
+    for (std::size_t k = 0; k < reach.size(); ++k) {
+      const long r = reach[k];
+      double largest = 0;
+      for (double v : full[k]) largest = std::max(largest, std::abs(v));
+      // Slot (p, q) of block (r, c) seen from row r: A(r p, c q) and its mirror A(r q, c p);
+      // on the diagonal block only the lower one is stored (p >= q), and it is its own mirror.
+      std::array<double, 6> block{};
+      for (int e = 0; e < 6; ++e) {
+        const int p = row_of[e], q = col_of[e];
+        int ab = 3 * p + q, ba = 3 * q + p;
+        if (r == c) ab = ba = 3 * std::max(p, q) + std::min(p, q);
+        if (seen[k][ab] && seen[k][ba]) {
+          if (std::abs(full[k][ab] - full[k][ba]) > 1e-12 * largest)
+            throw std::invalid_argument("block matrix: a 3x3 block is not symmetric (node " +
+                                        std::to_string(r) + ", neighbour " + std::to_string(c) +
+                                        ")");
+          block[std::size_t(e)] = 0.5 * (full[k][ab] + full[k][ba]);
+        } else {
+          block[std::size_t(e)] = seen[k][ab] ? full[k][ab] : full[k][ba];
+        }
+      }
+      const long at_c = cursor[std::size_t(c)]++;
+      m.column_[std::size_t(at_c)] = int(r);
+      m.value_[std::size_t(at_c)] = block;
+      if (r != c) {
+        const long at_r = cursor[std::size_t(r)]++;
+        m.column_[std::size_t(at_r)] = int(c);
+        m.value_[std::size_t(at_r)] = block;
+      }
+    }
+  }
+  m.index_dofs();
+  return m;
 }
 
 double SymmetricBlockMatrix::bytes() const {
@@ -338,15 +464,58 @@ void SymmetricBlockMatrix::multiply(const Eigen::VectorXd& x, Eigen::VectorXd& y
   for (long d = 0; d < n; ++d) y(d) = y3[node_dof_[std::size_t(d)]];
 }
 
+void MultigridSolver::check_options(const MultigridOptions& options) const {
+  if (options.smoothing_degree < 1 || !(options.smoothing_range > 1) ||
+      options.coarsest_unknowns < 1 || options.max_levels < 1 || !(options.strength >= 0) ||
+      options.galerkin_block_rows < 1)
+    throw std::invalid_argument(
+        "multigrid: options out of range (smoothing_degree >= 1, smoothing_range > 1, "
+        "coarsest_unknowns >= 1, max_levels >= 1, strength >= 0, galerkin_block_rows >= 1)");
+}
+
+// The last level is solved directly.
+void MultigridSolver::make_coarsest(const RowMatrix& A) {
+  coarsest_.compute(Eigen::SparseMatrix<double>(A));
+  if (coarsest_.info() != Eigen::Success)
+    throw std::invalid_argument("multigrid: the coarsest operator is not positive definite");
+}
+
 MultigridSolver::MultigridSolver(Eigen::SparseMatrix<double>&& lower,
                                  const std::vector<int>& component,
                                  const std::vector<long>& node_dof, const MultigridOptions& options)
-    : MultigridSolver(std::move(lower), component, options) {
-  // One level: its factor, no products with A.
-  if (levels_.size() < 2 || !options.block_first_level) return;
-  Level& first = levels_.front();
-  blocks_ = SymmetricBlockMatrix(first.A, node_dof);
-  RowMatrix().swap(first.A);  // assigning an empty matrix would keep the storage
+    : options_(options) {
+  if (lower.rows() != lower.cols() || Eigen::Index(component.size()) != lower.rows())
+    throw std::invalid_argument("multigrid: matrix and component labels disagree in size");
+  check_options(options);
+  const Eigen::Index n = lower.rows();
+  // One level (its factor, no products with A) or scalar rows asked for: the scalar setup.
+  if (!options.block_first_level || n <= options.coarsest_unknowns || options.max_levels < 2) {
+    RowMatrix A = lower.selfadjointView<Eigen::Lower>();
+    Eigen::SparseMatrix<double>().swap(lower);
+    build_levels(A, component);
+    return;
+  }
+  // The blocks straight from the lower triangle, and the first level's setup on them: the
+  // scalar first level (both triangles, 1.1 GB at 10^6 spheres) is never formed.
+  blocks_ = SymmetricBlockMatrix::from_lower(lower, node_dof);
+  Eigen::SparseMatrix<double>().swap(lower);  // assigning an empty matrix would keep the storage
+  std::vector<int> comp = component;
+  Level& first = levels_.emplace_back();
+  RowMatrix next;
+  if (!coarsen(blocks_, first, comp, next)) {
+    // The aggregation does not coarsen: one level, factored from scalar rows after all.
+    RowMatrix A(n, n);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      A.startVec(i);
+      for_each_entry(blocks_, i, [&](Eigen::Index j, double a) { A.insertBack(i, j) = a; });
+    }
+    A.finalize();
+    blocks_ = SymmetricBlockMatrix();
+    first.A.swap(A);
+    make_coarsest(first.A);
+    return;
+  }
+  build_levels(next, std::move(comp));
 }
 
 MultigridSolver::MultigridSolver(const Eigen::SparseMatrix<double>& lower,
@@ -360,151 +529,154 @@ MultigridSolver::MultigridSolver(Eigen::SparseMatrix<double>&& lower,
     : options_(options) {
   if (lower.rows() != lower.cols() || Eigen::Index(component.size()) != lower.rows())
     throw std::invalid_argument("multigrid: matrix and component labels disagree in size");
-  if (options.smoothing_degree < 1 || !(options.smoothing_range > 1) ||
-      options.coarsest_unknowns < 1 || options.max_levels < 1 || !(options.strength >= 0) ||
-      options.galerkin_block_rows < 1)
-    throw std::invalid_argument(
-        "multigrid: options out of range (smoothing_degree >= 1, smoothing_range > 1, "
-        "coarsest_unknowns >= 1, max_levels >= 1, strength >= 0, galerkin_block_rows >= 1)");
-  // The last level is solved directly.
-  auto make_coarsest = [this](const Level& l) {
-    coarsest_.compute(Eigen::SparseMatrix<double>(l.A));
-    if (coarsest_.info() != Eigen::Success)
-      throw std::invalid_argument("multigrid: the coarsest operator is not positive definite");
-  };
+  check_options(options);
   RowMatrix A = lower.selfadjointView<Eigen::Lower>();
   Eigen::SparseMatrix<double>().swap(lower);  // the full first level replaces it
-  std::vector<int> comp = component;
-  for (int level = 0;; ++level) {
+  build_levels(A, component);
+}
+
+void MultigridSolver::build_levels(RowMatrix& A, std::vector<int> comp) {
+  for (;;) {
     Level& l = levels_.emplace_back();
     l.A.swap(A);
     l.A.makeCompressed();
-    const Eigen::Index n = l.A.rows();
-    l.rows = long(n);
-    l.nonzeros = long(l.A.nonZeros());
-    l.inverse_diagonal.resize(n);
-    for (Eigen::Index i = 0; i < n; ++i) {
-      const double d = l.A.coeff(i, i);  // once per row: the binary search is cheap here
-      if (!(d > 0)) throw std::invalid_argument("multigrid: the matrix is not positive definite");
-      l.inverse_diagonal(i) = 1.0 / d;
-    }
-    const bool last = n <= options_.coarsest_unknowns || level + 1 >= options_.max_levels;
+    const bool last =
+        l.A.rows() <= options_.coarsest_unknowns || int(levels_.size()) >= options_.max_levels;
     if (last) {
-      make_coarsest(l);
-      break;
+      l.rows = long(l.A.rows());
+      l.nonzeros = long(l.A.nonZeros());
+      l.inverse_diagonal.resize(l.A.rows());
+      for (Eigen::Index i = 0; i < l.A.rows(); ++i) {
+        const double d = l.A.coeff(i, i);
+        if (!(d > 0)) throw std::invalid_argument("multigrid: the matrix is not positive definite");
+        l.inverse_diagonal(i) = 1.0 / d;
+      }
+      make_coarsest(l.A);
+      return;
     }
-    // The smoother's interval must cover the whole spectrum of D^-1 A (Chebyshev diverges
-    // above it): the Gershgorin bound, exact enough on diagonally dominant spring networks.
-    for (Eigen::Index i = 0; i < n; ++i) {
-      double row = 0;
-      for (RowMatrix::InnerIterator it(l.A, i); it; ++it) row += std::abs(it.value());
-      l.lambda_max = std::max(l.lambda_max, row * l.inverse_diagonal(i));
+    if (!coarsen(l.A, l, comp, A)) {
+      make_coarsest(l.A);
+      return;
     }
-    const Vector diagonal = l.A.diagonal();
-
-    // Strong connections within one component, and the filtered operator A_F: weak and
-    // cross-component entries lumped into the diagonal, so that A_F keeps each component's
-    // constant in its kernel. Built row by row in place (the rows come in order). A stored zero
-    // (the Galerkin product leaves some) is no connection.
-    auto strong_entry = [&](Eigen::Index i, Eigen::Index j, double a) {
-      return a != 0 && comp[j] == comp[i] &&
-             std::abs(a) >= options_.strength * std::sqrt(diagonal(i) * diagonal(j));
-    };
-    // The filtered operator lives only until P is built (at 10^6 spheres it is as large as
-    // the first level): a scope of its own, left early when the aggregation no longer coarsens.
-    Aggregation g;
-    bool coarsening = true;
-    do {
-      RowMatrix AF(n, n);
-      {
-        Eigen::Index entries = 0;  // reserve exactly: A_F is a third of A on diagonal bonds
-        for (Eigen::Index i = 0; i < n; ++i)
-          for (RowMatrix::InnerIterator it(l.A, i); it; ++it)
-            entries += it.col() == i || strong_entry(i, it.col(), it.value());
-        AF.reserve(entries);
-      }
-      for (Eigen::Index i = 0; i < n; ++i) {
-        double lumped = 0;
-        for (RowMatrix::InnerIterator it(l.A, i); it; ++it) {
-          const Eigen::Index j = it.col();
-          const double a = it.value();
-          if (j != i && !strong_entry(i, j, a)) lumped += a;
-        }
-        AF.startVec(i);
-        for (RowMatrix::InnerIterator it(l.A, i); it; ++it) {
-          const Eigen::Index j = it.col();
-          const double a = it.value();
-          if (j == i) {
-            AF.insertBack(i, j) = a + lumped;
-          } else if (strong_entry(i, j, a)) {
-            AF.insertBack(i, j) = a;
-          }
-        }
-      }
-      AF.finalize();
-      g = aggregate(AF);
-      if (g.count >= n || double(g.count) > 0.8 * double(n)) {  // no longer coarsening: stop here
-        coarsening = false;
-        break;
-      }
-      // ω = 4 / (3 λmax(D_F^-1 A_F)), λmax bounded by Gershgorin like the smoother's: an
-      // underestimate would over-smooth the prolongator.
-      Vector inverse_filtered(n);
-      double filtered_lambda = 0;
-      for (Eigen::Index i = 0; i < n; ++i) {
-        const double d = AF.coeff(i, i);
-        if (!(d > 0))
-          throw std::invalid_argument("multigrid: a filtered diagonal entry is not positive");
-        inverse_filtered(i) = 1.0 / d;
-        double row = 0;
-        for (RowMatrix::InnerIterator it(AF, i); it; ++it) row += std::abs(it.value());
-        filtered_lambda = std::max(filtered_lambda, row / d);
-      }
-      const double omega = 4.0 / (3.0 * filtered_lambda);
-
-      // P = (I − ω D_F^-1 A_F) P_tent, P_tent(i, agg(i)) = 1: unnormalised, so that each
-      // component's constant is the near-kernel on every level (the coarse constant interpolates
-      // to the fine one) and the lumping above stays exact there; each row's entries merged by
-      // aggregate.
-      l.P.resize(n, g.count);
-      l.P.reserve(AF.nonZeros());
-      std::vector<std::pair<int, double>> row;
-      for (Eigen::Index i = 0; i < n; ++i) {
-        row.clear();
-        row.emplace_back(g.of[i], 1.0);
-        for (RowMatrix::InnerIterator it(AF, i); it; ++it) {
-          const int a = g.of[it.col()];
-          row.emplace_back(a, -omega * inverse_filtered(i) * it.value());
-        }
-        std::sort(row.begin(), row.end(),
-                  [](const auto& x, const auto& y) { return x.first < y.first; });
-        l.P.startVec(i);
-        for (std::size_t k = 0; k < row.size();) {
-          double v = 0;
-          const int a = row[k].first;
-          for (; k < row.size() && row[k].first == a; ++k) v += row[k].second;
-          if (v != 0) l.P.insertBack(i, a) = v;
-        }
-      }
-      l.P.finalize();
-      l.P.data().squeeze();  // reserved for A_F's entries: give back what P did not use
-    } while (false);
-    if (!coarsening) {
-      make_coarsest(l);
-      break;
-    }
-    {
-      // P^T A P, with no R kept (the V-cycle restricts by P^T directly: the same sums in the
-      // same order).
-      RowMatrix galerkin;
-      galerkin_product(l.A, l.P, options_.galerkin_block_rows, galerkin);
-      symmetrise(galerkin);
-      A.swap(galerkin);
-    }
-    std::vector<int> coarse_comp(g.count);
-    for (Eigen::Index i = 0; i < n; ++i) coarse_comp[g.of[i]] = comp[i];
-    comp = std::move(coarse_comp);
   }
+}
+
+template <class Rows>
+bool MultigridSolver::coarsen(const Rows& A, Level& l, std::vector<int>& comp, RowMatrix& next) {
+  const Eigen::Index n = row_count(A);
+  l.rows = long(n);
+  l.inverse_diagonal.resize(n);
+  Vector diagonal(n);
+  long nonzeros = 0;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double d = diagonal_entry(A, i);
+    if (!(d > 0)) throw std::invalid_argument("multigrid: the matrix is not positive definite");
+    diagonal(i) = d;
+    l.inverse_diagonal(i) = 1.0 / d;
+  }
+  // The smoother's interval must cover the whole spectrum of D^-1 A (Chebyshev diverges
+  // above it): the Gershgorin bound, exact enough on diagonally dominant spring networks.
+  for (Eigen::Index i = 0; i < n; ++i) {
+    double row = 0;
+    for_each_entry(A, i, [&](Eigen::Index, double a) {
+      row += std::abs(a);
+      ++nonzeros;
+    });
+    l.lambda_max = std::max(l.lambda_max, row * l.inverse_diagonal(i));
+  }
+  l.nonzeros = nonzeros;
+
+  // Strong connections within one component, and the filtered operator A_F: weak and
+  // cross-component entries lumped into the diagonal, so that A_F keeps each component's
+  // constant in its kernel. Built row by row in place (the rows come in order). A stored zero
+  // (the Galerkin product leaves some) is no connection.
+  auto strong_entry = [&](Eigen::Index i, Eigen::Index j, double a) {
+    return a != 0 && comp[j] == comp[i] &&
+           std::abs(a) >= options_.strength * std::sqrt(diagonal(i) * diagonal(j));
+  };
+  // The filtered operator lives only until P is built (at 10^6 spheres it is as large as
+  // the first level): a scope of its own, left early when the aggregation no longer coarsens.
+  Aggregation g;
+  {
+    RowMatrix AF(n, n);
+    {
+      Eigen::Index entries = 0;  // reserve exactly: A_F is a third of A on diagonal bonds
+      for (Eigen::Index i = 0; i < n; ++i)
+        for_each_entry(
+            A, i, [&](Eigen::Index j, double a) { entries += j == i || strong_entry(i, j, a); });
+      AF.reserve(entries);
+    }
+    for (Eigen::Index i = 0; i < n; ++i) {
+      double lumped = 0;
+      for_each_entry(A, i, [&](Eigen::Index j, double a) {
+        if (j != i && !strong_entry(i, j, a)) lumped += a;
+      });
+      AF.startVec(i);
+      for_each_entry(A, i, [&](Eigen::Index j, double a) {
+        if (j == i) {
+          AF.insertBack(i, j) = a + lumped;
+        } else if (strong_entry(i, j, a)) {
+          AF.insertBack(i, j) = a;
+        }
+      });
+    }
+    AF.finalize();
+    g = aggregate(AF);
+    if (g.count >= n || double(g.count) > 0.8 * double(n)) return false;  // no longer coarsening
+    // ω = 4 / (3 λmax(D_F^-1 A_F)), λmax bounded by Gershgorin like the smoother's: an
+    // underestimate would over-smooth the prolongator.
+    Vector inverse_filtered(n);
+    double filtered_lambda = 0;
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const double d = AF.coeff(i, i);
+      if (!(d > 0))
+        throw std::invalid_argument("multigrid: a filtered diagonal entry is not positive");
+      inverse_filtered(i) = 1.0 / d;
+      double row = 0;
+      for (RowMatrix::InnerIterator it(AF, i); it; ++it) row += std::abs(it.value());
+      filtered_lambda = std::max(filtered_lambda, row / d);
+    }
+    const double omega = 4.0 / (3.0 * filtered_lambda);
+
+    // P = (I − ω D_F^-1 A_F) P_tent, P_tent(i, agg(i)) = 1: unnormalised, so that each
+    // component's constant is the near-kernel on every level (the coarse constant interpolates
+    // to the fine one) and the lumping above stays exact there; each row's entries merged by
+    // aggregate.
+    l.P.resize(n, g.count);
+    l.P.reserve(AF.nonZeros());
+    std::vector<std::pair<int, double>> row;
+    for (Eigen::Index i = 0; i < n; ++i) {
+      row.clear();
+      row.emplace_back(g.of[i], 1.0);
+      for (RowMatrix::InnerIterator it(AF, i); it; ++it) {
+        const int a = g.of[it.col()];
+        row.emplace_back(a, -omega * inverse_filtered(i) * it.value());
+      }
+      std::sort(row.begin(), row.end(),
+                [](const auto& x, const auto& y) { return x.first < y.first; });
+      l.P.startVec(i);
+      for (std::size_t k = 0; k < row.size();) {
+        double v = 0;
+        const int a = row[k].first;
+        for (; k < row.size() && row[k].first == a; ++k) v += row[k].second;
+        if (v != 0) l.P.insertBack(i, a) = v;
+      }
+    }
+    l.P.finalize();
+    l.P.data().squeeze();  // reserved for A_F's entries: give back what P did not use
+  }
+  {
+    // P^T A P, with no R kept (the V-cycle restricts by P^T directly: the same sums in the
+    // same order).
+    RowMatrix galerkin;
+    galerkin_product(A, l.P, options_.galerkin_block_rows, galerkin);
+    symmetrise(galerkin);
+    next.swap(galerkin);
+  }
+  std::vector<int> coarse_comp(g.count);
+  for (Eigen::Index i = 0; i < n; ++i) coarse_comp[g.of[i]] = comp[i];
+  comp = std::move(coarse_comp);
+  return true;
 }
 
 double MultigridSolver::operator_complexity() const {

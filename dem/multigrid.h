@@ -51,6 +51,40 @@ class SymmetricBlockMatrix {
   // unknown d, increasing. Throws std::invalid_argument when a block is not symmetric (to 1e-12 of
   // its largest entry) or the numbering is not increasing.
   SymmetricBlockMatrix(const RowMatrix& A, const std::vector<long>& node_dof);
+  // The same matrix from its lower triangle alone (column-major, as the spring matrix is
+  // assembled), never holding the full scalar rows: the same blocks to the bit (a mirrored pair
+  // is averaged in either order, and addition commutes).
+  static SymmetricBlockMatrix from_lower(const Eigen::SparseMatrix<double>& lower,
+                                         const std::vector<long>& node_dof);
+
+  // Row d of the scalar matrix, entry by entry in increasing column: visit(column, value). The
+  // entries the blocks hold as exact zeros are left out, as the scalar rows leave them out
+  // (the diagonal is always visited).
+  template <class Visit>
+  void for_each_in_row(long d, Visit&& visit) const {
+    static constexpr int slot[3][3] = {{0, 5, 4}, {5, 1, 3}, {4, 3, 2}};
+    const long node = node_dof_[std::size_t(d)] / 3;
+    const int a = int(node_dof_[std::size_t(d)] % 3);
+    for (long k = row_start_[std::size_t(node)]; k < row_start_[std::size_t(node) + 1]; ++k) {
+      const std::array<double, 6>& v = value_[std::size_t(k)];
+      const long base = 3 * long(column_[std::size_t(k)]);
+      for (int c = 0; c < 3; ++c) {
+        const long column = dof_of_[std::size_t(base + c)];
+        if (column < 0) continue;
+        const double value = v[std::size_t(slot[a][c])];
+        if (value != 0.0 || column == d) visit(column, value);
+      }
+    }
+  }
+  double diagonal(long d) const {
+    static constexpr int slot[3] = {0, 1, 2};
+    const long node = node_dof_[std::size_t(d)] / 3;
+    const int a = int(node_dof_[std::size_t(d)] % 3);
+    const long* begin = row_start_.data();
+    for (long k = begin[node]; k < begin[node + 1]; ++k)
+      if (column_[std::size_t(k)] == node) return value_[std::size_t(k)][std::size_t(slot[a])];
+    return 0.0;
+  }
 
   // y = A x on the free unknowns.
   void multiply(const Eigen::VectorXd& x, Eigen::VectorXd& y) const;
@@ -62,7 +96,10 @@ class SymmetricBlockMatrix {
   std::vector<long> row_start_;               // of each node's blocks
   std::vector<int> column_;                   // node of each block
   std::vector<std::array<double, 6>> value_;  // xx yy zz yz xz xy
+  void index_dofs();  // dof_of_ and the product's scratch, once node_dof_ is set
+
   std::vector<long> node_dof_;
+  std::vector<long> dof_of_;         // free unknown of 3 × node + component, −1 where supported
   mutable Eigen::VectorXd x3_, y3_;  // 3 a node; supported components stay zero in x3_
 };
 
@@ -106,6 +143,17 @@ class MultigridSolver {
 
  private:
   using RowMatrix = Eigen::SparseMatrix<double, Eigen::RowMajor>;
+  struct Level;
+  // One level's setup on its operator A (this level's scalar rows, or the first level's
+  // blocks): diagonal, smoother interval, filtered operator, aggregation and P into l, and the
+  // next level's operator P^T A P into `next`. False when the aggregation no longer coarsens.
+  template <class Rows>
+  bool coarsen(const Rows& A, Level& l, std::vector<int>& comp, RowMatrix& next);
+  void make_coarsest(const RowMatrix& A);
+  void check_options(const MultigridOptions& options) const;
+  // The levels from `A` (the operator of level levels_.size()) down.
+  void build_levels(RowMatrix& A, std::vector<int> comp);
+
   struct Level {
     RowMatrix A;                  // this level's operator (full, symmetric)
     RowMatrix P;                  // prolongation from the next level (restriction: its transpose)

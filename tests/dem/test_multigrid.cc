@@ -390,6 +390,86 @@ TEST(SymmetricBlocks, MultiplyLikeTheScalarRows) {
   EXPECT_THROW(SymmetricBlockMatrix(skew, {0, 2, 3, 4, 5}), std::invalid_argument);
 }
 
+// The blocks read from the lower triangle alone are the blocks read from both triangles, to the
+// bit, and their scalar rows the matrix's rows to round-off (a block keeps the mean of an entry
+// and its mirror). The hierarchy set up on the blocks (the scalar first level never formed) is
+// the one the scalar setup builds on those same rows, every prolongation and coarse operator to
+// the bit, and solves like the one built on K.
+TEST(SymmetricBlocks, FromTheLowerTriangleAndTheHierarchyOnThem) {
+  RandomPackingParameters rp;
+  rp.box = Box{{0.1, 0.1, 0.1}};
+  rp.mean_diameter = 0.01;
+  rp.seed = 7;
+  const Packing p = random_packing(rp);
+  const BondList b = find_bonds(p, 0.2);
+  const UcsModel m =
+      make_ucs_model(p, b, bond_areas(p, b, AreaOptions{}), Material{1e9, 0.25, 2500}, {});
+  const SpringSystem s = spring_system(m, 1e-4);
+  ASSERT_LT(s.node_dof.size(), 3 * std::size_t(s.spheres));  // some components are supported
+  using RowMatrix = Eigen::SparseMatrix<double, Eigen::RowMajor>;
+  const RowMatrix A = s.lower.selfadjointView<Eigen::Lower>();
+  const SymmetricBlockMatrix both(A, s.node_dof);
+  const SymmetricBlockMatrix lower = SymmetricBlockMatrix::from_lower(s.lower, s.node_dof);
+  ASSERT_EQ(lower.blocks(), both.blocks());
+  Eigen::VectorXd x(A.rows()), y1, y2;
+  for (Eigen::Index k = 0; k < x.size(); ++k) x(k) = std::sin(0.61 * double(k) + 0.3);
+  both.multiply(x, y1);
+  lower.multiply(x, y2);
+  for (Eigen::Index k = 0; k < x.size(); ++k) ASSERT_EQ(y1(k), y2(k)) << k;
+  // The blocks' scalar rows, as a matrix: the pattern of A without its stored zeros.
+  RowMatrix rows(A.rows(), A.cols());
+  rows.reserve(A.nonZeros());
+  for (Eigen::Index i = 0; i < A.rows(); ++i) {
+    rows.startVec(i);
+    lower.for_each_in_row(long(i), [&](long j, double v) { rows.insertBack(i, j) = v; });
+    EXPECT_EQ(lower.diagonal(long(i)), A.coeff(i, i));
+  }
+  rows.finalize();
+  RowMatrix pruned = A;
+  pruned.prune(0.0);
+  ASSERT_EQ(rows.nonZeros(), pruned.nonZeros());
+  EXPECT_LT((rows - pruned).norm(), 1e-14 * pruned.norm());
+  EXPECT_EQ((rows - RowMatrix(rows.transpose())).norm(), 0.0);  // symmetric to the bit
+
+  MultigridOptions blocked, scalar;
+  blocked.coarsest_unknowns = scalar.coarsest_unknowns = 100;
+  scalar.block_first_level = false;
+  const MultigridSolver on_blocks(Eigen::SparseMatrix<double>(s.lower), s.component, s.node_dof,
+                                  blocked);
+  const Eigen::SparseMatrix<double> rows_lower =
+      Eigen::SparseMatrix<double>(rows).triangularView<Eigen::Lower>();
+  const MultigridSolver on_rows(Eigen::SparseMatrix<double>(rows_lower), s.component, s.node_dof,
+                                scalar);
+  const MultigridSolver on_K(Eigen::SparseMatrix<double>(s.lower), s.component, s.node_dof, scalar);
+  ASSERT_TRUE(on_blocks.blocked_first_level());
+  ASSERT_GE(on_blocks.levels(), 3);
+  ASSERT_EQ(on_blocks.levels(), on_rows.levels());
+  EXPECT_EQ(on_blocks.operator_complexity(), on_rows.operator_complexity());
+  auto same = [](const RowMatrix& a, const RowMatrix& b) {
+    if (a.rows() != b.rows() || a.cols() != b.cols() || a.nonZeros() != b.nonZeros()) return false;
+    for (Eigen::Index i = 0; i < a.rows(); ++i) {
+      RowMatrix::InnerIterator ia(a, i), ib(b, i);
+      for (; ia && ib; ++ia, ++ib)
+        if (ia.col() != ib.col() || ia.value() != ib.value()) return false;
+      if (ia || ib) return false;
+    }
+    return true;
+  };
+  for (int l = 0; l < on_blocks.levels(); ++l) {
+    EXPECT_EQ(on_blocks.unknowns(l), on_rows.unknowns(l));
+    EXPECT_TRUE(same(on_blocks.prolongation(l), on_rows.prolongation(l))) << "P of level " << l;
+    if (l > 0) {
+      EXPECT_TRUE(same(on_blocks.level_operator(l), on_rows.level_operator(l))) << "level " << l;
+    }
+  }
+  EXPECT_EQ(on_blocks.level_operator(0).nonZeros(), 0);
+  Eigen::VectorXd u1 = Eigen::VectorXd::Zero(x.size()), u2 = u1;
+  const CgOutcome c1 = on_blocks.solve(x, u1, 1e-10, 200), c2 = on_K.solve(x, u2, 1e-10, 200);
+  EXPECT_TRUE(c1.converged);
+  EXPECT_NEAR(c1.iterations, c2.iterations, 1);
+  EXPECT_LT((u1 - u2).norm(), 1e-8 * u2.norm());
+}
+
 // The flexible GMRES (loose spring solves) and the fixed-point GMRES (every solve converged)
 // reach the same fixed point, the flexible one with far fewer CG iterations; and the multigrid
 // with its first level in blocks gives the scalar rows' answer.
