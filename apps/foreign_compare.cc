@@ -400,7 +400,7 @@ void apply_bond_forces(const std::string& path, const ForeignResult& r, const de
       throw FileError(path + ": " + r.bond_origin[k] + ": bond " + pair + " given twice");
     const Vec3 on_i = i < j ? r.bond_force[k] : -1.0 * r.bond_force[k];
     const Vec3 d =
-        m.offset0[b] + state.u[std::size_t(m.bonds.j[b])] - state.u[std::size_t(m.bonds.i[b])];
+        m.offset0(b) + state.u[std::size_t(m.bonds.j[b])] - state.u[std::size_t(m.bonds.i[b])];
     const Vec3 n = (1.0 / norm(d)) * d;
     state.normal_force[b] = -dot(on_i, n);
     state.tangential_force[b] = on_i + state.normal_force[b] * n;
@@ -423,7 +423,7 @@ std::vector<SymTensor> stresses_from_bond_forces(const dem::UcsModel& m,
   std::vector<SymTensor> sum(m.spheres());
   for (std::size_t b = 0; b < m.bonds.size(); ++b) {
     const std::size_t i = std::size_t(m.bonds.i[b]), j = std::size_t(m.bonds.j[b]);
-    const Vec3 d = m.offset0[b] + state.u[j] - state.u[i];
+    const Vec3 d = m.offset0(b) + state.u[j] - state.u[i];
     const Vec3 n = (1.0 / norm(d)) * d;
     const Vec3 on_i = state.tangential_force[b] - state.normal_force[b] * n;
     sum[i] += m.branch_i[b] * dem::stress_contribution(n, on_i);

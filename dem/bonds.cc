@@ -86,7 +86,10 @@ BondList find_bonds(const Packing& packing, double gap_tolerance) {
   std::iota(order.begin(), order.end(), 0);
   std::sort(order.begin(), order.end(),
             [&](std::size_t x, std::size_t y) { return pairs[x] < pairs[y]; });
-  bonds.i.reserve(order.size());
+  bonds.i.reserve(order.size());  // all four: grown by doubling they would keep up to 2x
+  bonds.j.reserve(order.size());
+  bonds.initial_length.reserve(order.size());
+  bonds.initial_overlap.reserve(order.size());
   for (std::size_t o : order) {
     const auto [a, b] = pairs[o];
     bonds.i.push_back(a);

@@ -119,7 +119,7 @@ UcsMeasurements measure_ucs(const UcsModel& model, const DemState& state,
   double lateral_num = 0, lateral_den = 0, axial_num = 0, axial_den = 0;
   for (std::size_t k = 0; k < nb; ++k) {
     const int i = model.bonds.i[k], j = model.bonds.j[k];
-    const Vec3 d0 = model.offset0[k];
+    const Vec3 d0 = model.offset0(k);
     const double len = norm(d0);
     const double nz = std::abs(d0.z) / len, nxy = std::hypot(d0.x, d0.y) / len;
     if (nz < sin_min || nxy < sin_min) continue;

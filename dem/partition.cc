@@ -186,7 +186,6 @@ ModelPart model_part(const UcsModel& whole, const std::vector<int>& owner, int r
   m.kt = pick(whole.kt, gb);
   m.branch_i = pick(whole.branch_i, gb);
   m.branch_j = pick(whole.branch_j, gb);
-  m.offset0 = pick(whole.offset0, gb);
   m.dashpot_normal = pick(whole.dashpot_normal, gb);
   m.dashpot_tangential = pick(whole.dashpot_tangential, gb);
   m.bending_stiffness = pick(whole.bending_stiffness, gb);

@@ -69,7 +69,7 @@ class LinearNetwork {
   // The bond's fixed normal, computed where it is read: stored, it would take 24 bytes a bond
   // (166 MB at 10^6 spheres) for one multiplication saved.
   Vec3 normal(std::size_t bond) const {
-    return (1.0 / model_.bonds.initial_length[bond]) * model_.offset0[bond];
+    return (1.0 / model_.bonds.initial_length[bond]) * model_.offset0(bond);
   }
   long dof(std::size_t sphere, int component) const { return dof_[3 * sphere + component]; }
 
@@ -213,7 +213,9 @@ class LinearNetwork {
   // Bond forces at the displacements `u`, with the Poisson and shear terms evaluated from the
   // lagged stress `lag_stress` and the lagged displacements `lag_u` (Eqs. 6, 18); fills the
   // per-sphere net force and the Σ l ⊗ F sums.
-  // `travel`: how far the platens have moved inwards, for the wall bonds.
+  // `travel`: how far the platens have moved inwards, for the wall bonds. An empty `u`,
+  // `lag_stress` or `lag_u` stands for every sphere at rest or unstressed: the same bits as a
+  // vector of zeros, without holding one (72 MB at 10^6 spheres).
   void forces(const std::vector<Vec3>& u, double travel, const std::vector<SymTensor>& lag_stress,
               const std::vector<Vec3>& lag_u, std::vector<Vec3>& force,
               std::vector<SymTensor>& stress_sum, std::vector<double>* normal_forces = nullptr,
@@ -224,7 +226,9 @@ class LinearNetwork {
     const double nu = model_.material.nu;
     const bool strain_source =
         shear && model_.options.shear_source == ModelOptions::ShearSource::strain;
-    if (strain_source) displacement_gradients(model_, lag_u, gradient_);
+    if (strain_source)
+      displacement_gradients(model_, lag_u.empty() ? std::vector<Vec3>(model_.spheres()) : lag_u,
+                             gradient_);
     const double G = shear_modulus(model_.material.E, nu);
     const long nb = long(model_.bonds.size()), ns = long(model_.spheres());
     bond_force_.resize(std::size_t(nb));
@@ -239,7 +243,7 @@ class LinearNetwork {
       // δ_t the tangential part of Δu, and the lagged δ_t from the lagged displacements.
       BondState st;
       st.n = normal(b);
-      const Vec3 du = u[j] - u[i];
+      const Vec3 du = u.empty() ? Vec3{} : u[j] - u[i];
       const double stretch = dot(st.n, du);
       st.indentation = -stretch;
       st.area = model_.area[b];
@@ -247,9 +251,9 @@ class LinearNetwork {
       st.kt = model_.kt[b];
       st.nu = nu;
       st.G = G;
-      st.stress = 0.5 * (lag_stress[i] + lag_stress[j]);
+      st.stress = lag_stress.empty() ? SymTensor{} : 0.5 * (lag_stress[i] + lag_stress[j]);
       st.shear = du - stretch * st.n;
-      const Vec3 lag_du = lag_u[j] - lag_u[i];
+      const Vec3 lag_du = lag_u.empty() ? Vec3{} : lag_u[j] - lag_u[i];
       st.previous_shear = lag_du - dot(st.n, lag_du) * st.n;
       st.gradient_i = strain_source ? &gradient_[std::size_t(i)] : nullptr;
       st.gradient_j = strain_source ? &gradient_[std::size_t(j)] : nullptr;
@@ -289,7 +293,8 @@ class LinearNetwork {
       const WallBond& w = model_.wall_bonds[k];
       const std::size_t i = std::size_t(w.sphere);
       double fn = 0;
-      const Vec3 f = wall_bond_force(w, model_, u[i], -double(w.side) * travel, lag_stress[i], fn);
+      const Vec3 f = wall_bond_force(w, model_, u.empty() ? Vec3{} : u[i], -double(w.side) * travel,
+                                     lag_stress.empty() ? SymTensor{} : lag_stress[i], fn);
       force[i] += f;
       stress_sum[i] += w.gap * stress_contribution(wall_normal(w.side), f);
       if (wall_normal_forces) (*wall_normal_forces)[k] = fn;
@@ -455,8 +460,6 @@ class FixedPointMap {
     u_scale_ = std::max(strain, 1e-12) * std::max({L.x, L.y, L.z});
     s_scale_ = std::max(strain, 1e-12) * model.material.E;
     prescribed_only_ = net.displacements(Vector::Zero(net.free_count()));
-    at_rest_.assign(model.spheres(), Vec3{});
-    zero_stress_.assign(model.spheres(), SymTensor{});
   }
 
   long size() const { return net_.free_count() + 6 * long(model_.spheres()); }
@@ -484,7 +487,8 @@ class FixedPointMap {
   // state at the fixed point). R is affine: R(x) = R(0) + R_lin(x). Its Krylov operator is
   // A = −R_lin and its right-hand side b = R(0), so A x = b is R(x) = 0. Applying A costs one
   // force pass and no spring solve.
-  Vector equilibrium_rhs() const { return equilibrium(Vector::Zero(size()), true); }
+  // b − A x is R(x) itself: one force pass, and b is never held (72 MB at 10^6 spheres).
+  Vector equilibrium_residual(const Vector& x) const { return equilibrium(x, true); }
   Vector equilibrium_operator(const Vector& x) const {
     Vector minus = equilibrium(x, false);
     minus *= -1.0;  // in place: `return -equilibrium(...)` would hold a second vector
@@ -502,8 +506,7 @@ class FixedPointMap {
   // z_u (supports at rest, no lag). Linear in (v, z_u) jointly.
   Vector expand(const Vector& v, const Vector& z_u) const {
     const long nf = net_.free_count();
-    net_.forces(net_.displacements(u_scale_ * z_u, false), 0.0, zero_stress_, at_rest_, force_,
-                sum_);
+    net_.forces(net_.displacements(u_scale_ * z_u, false), 0.0, {}, {}, force_, sum_);
     Vector z(size());
     z.head(nf) = z_u;
     stress_.resize(model_.spheres());
@@ -588,11 +591,10 @@ class FixedPointMap {
   const LinearNetwork& net_;
   const SpringSolver& springs_;
   Vector diagonal_;
-  std::vector<SymTensor> zero_stress_;
   double u_scale_ = 1, s_scale_ = 1;
   double solve_tolerance_ = 1e-12;
   std::vector<Vec3> prescribed_only_;  // the platen motion with every free DOF at zero
-  std::vector<Vec3> at_rest_;          // every sphere at rest
+  const std::vector<Vec3> at_rest_;    // empty: every sphere at rest (LinearNetwork::forces)
   mutable std::vector<Vec3> force_;
   mutable std::vector<SymTensor> sum_, stress_;
 };
@@ -701,15 +703,16 @@ GmresOutcome gmres(const Apply& apply, const Vector& b, Vector& x, double tolera
 // tight solve (`tight`). The iteration's own estimate of ‖r‖ says when to check: below the
 // fixed-point tolerance translated by the ratio ‖M r‖ / ‖r‖, which the checks measure (it
 // grows as r loses its rough part); a check that fails leaves the Krylov basis as it was.
-// `reference`: the norm the fixed-point residual is relative to (the map's affine part).
-template <class Basis, class Apply, class Precondition, class Expand>
-GmresOutcome flexible_gmres(const Apply& apply, const Precondition& precondition,
-                            const Expand& expand, const Vector& b, double reference, Vector& x,
-                            double tolerance, double loose, double tight, int max_iterations,
-                            int restart) {
+// `reference`: the norm the fixed-point residual is relative to (the map's affine part);
+// `residual(x)`: b − A x, computed without b.
+template <class Basis, class Apply, class Residual, class Precondition, class Expand>
+GmresOutcome flexible_gmres(const Apply& apply, const Residual& residual,
+                            const Precondition& precondition, const Expand& expand,
+                            double reference, Vector& x, double tolerance, double loose,
+                            double tight, int max_iterations, int restart) {
   using Scalar = typename Basis::Scalar;
   GmresOutcome out;
-  if (reference == 0 || b.norm() == 0) {
+  if (reference == 0) {
     x.setZero();
     out.converged = true;
     return out;
@@ -729,7 +732,7 @@ GmresOutcome flexible_gmres(const Apply& apply, const Precondition& precondition
   // the two sums.
   auto advanced = [&](int k) {
     const Vector y = H.topLeftCorner(k, k).triangularView<Eigen::Upper>().solve(g.head(k));
-    Vector vs = Vector::Zero(b.size()), zs = Vector::Zero(Z[0].size());
+    Vector vs = Vector::Zero(x.size()), zs = Vector::Zero(Z[0].size());
     for (int i = 0; i < k; ++i) {
       vs += y(i) * V[i].template cast<double>();
       zs += y(i) * Z[i].template cast<double>();
@@ -744,7 +747,7 @@ GmresOutcome flexible_gmres(const Apply& apply, const Precondition& precondition
   // terms (the first update is then exact): a loose solve says which, the tight one follows
   // only when it is near.
   auto check = [&](const Vector& at, bool first = false) {
-    const Vector r = b - apply(at);
+    const Vector r = residual(at);
     const double beta = r.norm();
     double checked = 0;
     if (beta > 0 && first) {
@@ -774,7 +777,7 @@ GmresOutcome flexible_gmres(const Apply& apply, const Precondition& precondition
   };
   if (!check(x, true)) return out;
   while (out.iterations < max_iterations) {
-    const Vector r = b - apply(x);
+    const Vector r = residual(x);
     const double beta = r.norm();
     V[0] = (r / beta).template cast<Scalar>();
     g.setZero();
@@ -899,13 +902,13 @@ StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options)
       auto run = [&](auto basis) {
         return flexible_gmres<decltype(basis)>(
             [&](const Vector& y) { return map.equilibrium_operator(y); },
+            [&](const Vector& y) { return map.equilibrium_residual(y); },
             [&](const Vector& v, double tolerance) {
               return map.precondition_displacements(v, tolerance);
             },
-            [&](const Vector& v, const Vector& z) { return map.expand(v, z); },
-            map.equilibrium_rhs(), reference, x, options.tolerance,
-            std::max(options.preconditioner_tolerance, tight), tight, options.max_iterations,
-            options.restart > 0 ? options.restart : 20);
+            [&](const Vector& v, const Vector& z) { return map.expand(v, z); }, reference, x,
+            options.tolerance, std::max(options.preconditioner_tolerance, tight), tight,
+            options.max_iterations, options.restart > 0 ? options.restart : 20);
       };
       g = options.single_precision_basis ? run(Eigen::VectorXf()) : run(Vector());
     }

@@ -201,7 +201,7 @@ void index_sphere_bonds(UcsModel& m) {
   }
   m.bond_records.resize(nb);
   for (std::size_t b = 0; b < nb; ++b)
-    m.bond_records[b] = {m.bonds.i[b], m.bonds.j[b], m.offset0[b], m.bonds.initial_length[b],
+    m.bond_records[b] = {m.bonds.i[b], m.bonds.j[b], m.offset0(b), m.bonds.initial_length[b],
                          m.area[b],    m.kn[b],      m.kt[b]};
   m.schedule = kernel_schedule(m.bonds, ns);
 }
@@ -221,11 +221,14 @@ UcsModel make_ucs_model(Packing packing, BondList bonds, std::vector<double> are
   m.kernel = resolve_bond_kernel(options);
   const std::size_t nb = bonds.size(), ns = packing.size();
   const double G = shear_modulus(material.E, material.nu);
+  // UcsModel::offset0 before the packing and bonds are moved into the model.
+  auto offset0 = [&packing, &bonds](std::size_t b) {
+    return packing.position[std::size_t(bonds.j[b])] - packing.position[std::size_t(bonds.i[b])];
+  };
   m.kn.resize(nb);
   m.kt.resize(nb);
   m.branch_i.resize(nb);
   m.branch_j.resize(nb);
-  m.offset0.resize(nb);
   m.volume.assign(ns, 0.0);
   for (std::size_t b = 0; b < nb; ++b) {
     const int i = bonds.i[b], j = bonds.j[b];
@@ -234,7 +237,6 @@ UcsModel make_ucs_model(Packing packing, BondList bonds, std::vector<double> are
     m.kt[b] = tangential_stiffness(areas[b], G, L0);
     m.branch_i[b] = branch_length(packing.radius[i], bonds.initial_overlap[b]);
     m.branch_j[b] = branch_length(packing.radius[j], bonds.initial_overlap[b]);
-    m.offset0[b] = packing.position[j] - packing.position[i];
     m.volume[i] += volume_contribution(areas[b], m.branch_i[b]);
     m.volume[j] += volume_contribution(areas[b], m.branch_j[b]);
   }
@@ -251,7 +253,7 @@ UcsModel make_ucs_model(Packing packing, BondList bonds, std::vector<double> are
   if (options.stress_estimate == ModelOptions::StressEstimate::fabric) {
     std::vector<SymTensor> fabric(ns);
     for (std::size_t b = 0; b < nb; ++b) {
-      const Vec3 n = (1.0 / bonds.initial_length[b]) * m.offset0[b];
+      const Vec3 n = (1.0 / bonds.initial_length[b]) * offset0(b);
       const SymTensor nn = symmetric_outer(n, n);
       fabric[bonds.i[b]] += (areas[b] * m.branch_i[b]) * nn;
       fabric[bonds.j[b]] += (areas[b] * m.branch_j[b]) * nn;
@@ -266,7 +268,7 @@ UcsModel make_ucs_model(Packing packing, BondList bonds, std::vector<double> are
   if (options.shear_source == ModelOptions::ShearSource::strain) {
     std::vector<SymTensor> dd(ns);
     for (std::size_t b = 0; b < nb; ++b) {
-      const SymTensor t = symmetric_outer(m.offset0[b], m.offset0[b]);
+      const SymTensor t = symmetric_outer(offset0(b), offset0(b));
       dd[bonds.i[b]] += t;
       dd[bonds.j[b]] += t;
     }
@@ -306,7 +308,7 @@ void displacement_gradients(const UcsModel& model, const std::vector<Vec3>& u,
   gradient.assign(ns, std::array<double, 9>{});
   for (std::size_t b = 0; b < model.bonds.size(); ++b) {
     const int i = model.bonds.i[b], j = model.bonds.j[b];
-    const Vec3 du = u[j] - u[i], d = model.offset0[b];
+    const Vec3 du = u[j] - u[i], d = model.offset0(b);
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 3; ++c) {
         const double t = du[r] * d[c];  // the same for both ends: (−Δu) ⊗ (−d)

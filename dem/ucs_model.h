@@ -121,7 +121,6 @@ struct UcsModel {
   // per bond
   std::vector<double> area, kn, kt;        // kt from L0 (small strain)
   std::vector<double> branch_i, branch_j;  // |l| from each centre to the contact point
-  std::vector<Vec3> offset0;               // X0_j − X0_i
   // per sphere
   std::vector<double> volume;                         // Eq. 11
   std::vector<std::array<double, 9>> inverse_fabric;  // (Σ A|l| n⊗n)⁻¹ per sphere (fabric)
@@ -158,6 +157,11 @@ struct UcsModel {
   KernelSchedule schedule;  // the order the kernel visits the bonds in (dem/bond_kernel.h)
 
   std::size_t spheres() const { return packing.size(); }
+  // X0_j − X0_i of bond b, from the positions where it is read: a stored copy would cost 24
+  // bytes a bond (160 MB at 10^6 spheres), and the difference is the same bits either way.
+  Vec3 offset0(std::size_t b) const {
+    return packing.position[std::size_t(bonds.j[b])] - packing.position[std::size_t(bonds.i[b])];
+  }
 };
 
 // Builds stiffnesses, Eq. 11 volumes, masses and platen flags; areas are given per bond.

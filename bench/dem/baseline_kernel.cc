@@ -74,7 +74,7 @@ void bond_pass(const UcsModel& model, DemState& state, BaselineScratch& scratch,
 #pragma omp parallel for schedule(static)
   for (long b = 0; b < nb; ++b) {
     const int i = bi[b], j = bj[b];
-    const Vec3 d = model.offset0[b] + state.u[j] - state.u[i];
+    const Vec3 d = model.offset0(b) + state.u[j] - state.u[i];
     const double length = norm(d);
     BondState s;
     s.n = (1.0 / length) * d;

@@ -84,7 +84,7 @@ TEST(KernelLayout, RecordsAndEndsHoldTheModelsValues) {
     const BondRecord& r = m.bond_records[b];
     EXPECT_EQ(r.i, m.bonds.i[b]);
     EXPECT_EQ(r.j, m.bonds.j[b]);
-    for (int c = 0; c < 3; ++c) EXPECT_EQ(r.offset0[c], m.offset0[b][c]);
+    for (int c = 0; c < 3; ++c) EXPECT_EQ(r.offset0[c], m.offset0(b)[c]);
     EXPECT_EQ(r.initial_length, m.bonds.initial_length[b]);
     EXPECT_EQ(r.area, m.area[b]);
     EXPECT_EQ(r.kn, m.kn[b]);

@@ -157,7 +157,7 @@ Eigen::SparseMatrix<double> triplet_stiffness(const UcsModel& m, const SpringSys
   std::vector<Eigen::Triplet<double>> t;
   for (std::size_t b = 0; b < m.bonds.size(); ++b) {
     const int ends[2] = {m.bonds.i[b], m.bonds.j[b]};
-    const Vec3 n = (1.0 / m.bonds.initial_length[b]) * m.offset0[b];
+    const Vec3 n = (1.0 / m.bonds.initial_length[b]) * m.offset0(b);
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 3; ++c) {
         const double k = (m.kn[b] - m.kt[b]) * n[r] * n[c] + (r == c ? m.kt[b] : 0.0);
