@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 #include <stdexcept>
 #include <string>
 
@@ -280,8 +279,7 @@ SymmetricBlockMatrix::SymmetricBlockMatrix(const RowMatrix& A, const std::vector
   for (int pass = 0; pass < 2; ++pass) {
     if (pass == 1) {
       column_.resize(std::size_t(row_start_.back()));
-      slot_.resize(std::size_t(row_start_.back()));
-      value_.reserve(std::size_t(row_start_.back()));
+      value_.assign(std::size_t(row_start_.back()), {0, 0, 0, 0, 0, 0});
     }
     for (long i = 0; i < nodes; ++i) {
       neighbours.clear();
@@ -316,7 +314,7 @@ SymmetricBlockMatrix::SymmetricBlockMatrix(const RowMatrix& A, const std::vector
       for (std::size_t k = 0; k < neighbours.size(); ++k) {
         double largest = 0;
         for (double v : full[k]) largest = std::max(largest, std::abs(v));
-        std::array<double, 6> block{};
+        double* block = value_[std::size_t(row_start_[i]) + k].data();
         for (int e = 0; e < 6; ++e) {
           const int ab = 3 * row_of[e] + col_of[e], ba = 3 * col_of[e] + row_of[e];
           if (seen[k][ab] && seen[k][ba]) {
@@ -324,35 +322,15 @@ SymmetricBlockMatrix::SymmetricBlockMatrix(const RowMatrix& A, const std::vector
               throw std::invalid_argument("block matrix: a 3x3 block is not symmetric (node " +
                                           std::to_string(i) + ", neighbour " +
                                           std::to_string(neighbours[k]) + ")");
-            block[std::size_t(e)] = 0.5 * (full[k][ab] + full[k][ba]);
+            block[e] = 0.5 * (full[k][ab] + full[k][ba]);
           } else {
-            block[std::size_t(e)] = seen[k][ab] ? full[k][ab] : full[k][ba];
+            block[e] = seen[k][ab] ? full[k][ab] : full[k][ba];
           }
         }
-        slot_[std::size_t(row_start_[i]) + k] = shared_slot(i, neighbours[k], block);
       }
     }
   }
-  value_.shrink_to_fit();  // reserved for one block an entry
   index_dofs();
-}
-
-int SymmetricBlockMatrix::shared_slot(long i, int j, const std::array<double, 6>& block) {
-  // The mirror (j, i) was formed with row j, from the same two entries of A in the other
-  // order: the same bits, unless A is symmetric only to round-off or a supported component
-  // left an entry out on one side. Then the row keeps its own block.
-  if (j < i) {
-    const auto begin = column_.begin() + row_start_[std::size_t(j)];
-    const auto end = column_.begin() + row_start_[std::size_t(j) + 1];
-    const auto at = std::lower_bound(begin, end, int(i));
-    if (at != end && *at == int(i)) {
-      const int mirror = slot_[std::size_t(at - column_.begin())];
-      if (std::memcmp(value_[std::size_t(mirror)].data(), block.data(), sizeof block) == 0)
-        return mirror;
-    }
-  }
-  value_.push_back(block);
-  return int(value_.size()) - 1;
 }
 
 void SymmetricBlockMatrix::index_dofs() {
@@ -393,10 +371,8 @@ SymmetricBlockMatrix SymmetricBlockMatrix::from_lower(const Eigen::SparseMatrix<
   // Node i's blocks: the nodes j < i whose lower pattern reaches i, then its own lower pattern
   // (ascending either way, as the scalar rows give them).
   std::vector<long> count(std::size_t(nodes), 0);
-  long pairs = 0;  // blocks of the lower triangle, each stored once
   for (long c = 0; c < nodes; ++c) {
     lower_neighbours(c);
-    pairs += long(reach.size());
     count[std::size_t(c)] += long(reach.size());
     for (int r : reach)
       if (r != c) ++count[std::size_t(r)];
@@ -404,8 +380,7 @@ SymmetricBlockMatrix SymmetricBlockMatrix::from_lower(const Eigen::SparseMatrix<
   m.row_start_.assign(std::size_t(nodes) + 1, 0);
   for (long i = 0; i < nodes; ++i) m.row_start_[i + 1] = m.row_start_[i] + count[std::size_t(i)];
   m.column_.resize(std::size_t(m.row_start_.back()));
-  m.slot_.resize(std::size_t(m.row_start_.back()));
-  m.value_.reserve(std::size_t(pairs));
+  m.value_.assign(std::size_t(m.row_start_.back()), {0, 0, 0, 0, 0, 0});
   std::vector<long> cursor(m.row_start_.begin(), m.row_start_.end() - 1);
   std::vector<std::array<double, 9>> full;  // A(r a, c b) at [3a + b], for each r reached
   std::vector<std::array<char, 9>> seen;
@@ -446,16 +421,13 @@ SymmetricBlockMatrix SymmetricBlockMatrix::from_lower(const Eigen::SparseMatrix<
           block[std::size_t(e)] = seen[k][ab] ? full[k][ab] : full[k][ba];
         }
       }
-      // One block for the pair, read from both rows.
-      const int slot = int(m.value_.size());
-      m.value_.push_back(block);
       const long at_c = cursor[std::size_t(c)]++;
       m.column_[std::size_t(at_c)] = int(r);
-      m.slot_[std::size_t(at_c)] = slot;
+      m.value_[std::size_t(at_c)] = block;
       if (r != c) {
         const long at_r = cursor[std::size_t(r)]++;
         m.column_[std::size_t(at_r)] = int(c);
-        m.slot_[std::size_t(at_r)] = slot;
+        m.value_[std::size_t(at_r)] = block;
       }
     }
   }
@@ -464,8 +436,7 @@ SymmetricBlockMatrix SymmetricBlockMatrix::from_lower(const Eigen::SparseMatrix<
 }
 
 double SymmetricBlockMatrix::bytes() const {
-  return double(column_.size()) * 2 * sizeof(int) +
-         double(value_.size()) * sizeof(std::array<double, 6>) +
+  return double(column_.size()) * (sizeof(int) + sizeof(std::array<double, 6>)) +
          double(row_start_.size() + node_dof_.size()) * sizeof(long) +
          double(x3_.size() + y3_.size()) * sizeof(double);
 }
@@ -479,7 +450,7 @@ void SymmetricBlockMatrix::multiply(const Eigen::VectorXd& x, Eigen::VectorXd& y
   for (long i = 0; i < nodes; ++i) {
     double sx = 0, sy = 0, sz = 0;
     for (long k = row_start_[i]; k < row_start_[i + 1]; ++k) {
-      const std::array<double, 6>& v = value_[std::size_t(slot_[std::size_t(k)])];
+      const std::array<double, 6>& v = value_[std::size_t(k)];
       const double* u = x3 + 3 * long(column_[std::size_t(k)]);
       sx += v[0] * u[0] + v[5] * u[1] + v[4] * u[2];
       sy += v[5] * u[0] + v[1] * u[1] + v[3] * u[2];

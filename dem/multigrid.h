@@ -39,12 +39,10 @@ struct MultigridOptions {
 
 // A symmetric matrix on the free displacements of a network of nodes (3 components each) held
 // as 3×3 blocks, one a pair of nodes: a bond's spring block (k_n − k_t) n nᵀ + k_t I and their
-// sums are symmetric, and block (j, i) is block (i, j): a pair's 6 values are kept once, and
-// each block a column index and the values' slot, where compressed scalar rows keep 9 values
-// and 9 indices: about 32 bytes a block against 108 (0.26 GB less at 10^6 spheres than one
-// copy a block), and the bytes read bound a product with K. Rows are formed node by node, each
-// a fixed sum order, so the product does not depend on the thread count. Supported components
-// are zero rows and columns of the blocks.
+// sums are symmetric, so a block keeps 6 values and one column index where compressed scalar
+// rows keep 9 values and 9 indices: 52 bytes against 108, and the bytes read bound a product
+// with K. Rows are formed node by node, each a fixed sum order, so the product does not depend
+// on the thread count. Supported components are zero rows and columns of the blocks.
 class SymmetricBlockMatrix {
  public:
   using RowMatrix = Eigen::SparseMatrix<double, Eigen::RowMajor>;
@@ -68,7 +66,7 @@ class SymmetricBlockMatrix {
     const long node = node_dof_[std::size_t(d)] / 3;
     const int a = int(node_dof_[std::size_t(d)] % 3);
     for (long k = row_start_[std::size_t(node)]; k < row_start_[std::size_t(node) + 1]; ++k) {
-      const std::array<double, 6>& v = value_[std::size_t(slot_[std::size_t(k)])];
+      const std::array<double, 6>& v = value_[std::size_t(k)];
       const long base = 3 * long(column_[std::size_t(k)]);
       for (int c = 0; c < 3; ++c) {
         const long column = dof_of_[std::size_t(base + c)];
@@ -84,8 +82,7 @@ class SymmetricBlockMatrix {
     const int a = int(node_dof_[std::size_t(d)] % 3);
     const long* begin = row_start_.data();
     for (long k = begin[node]; k < begin[node + 1]; ++k)
-      if (column_[std::size_t(k)] == node)
-        return value_[std::size_t(slot_[std::size_t(k)])][std::size_t(slot[a])];
+      if (column_[std::size_t(k)] == node) return value_[std::size_t(k)][std::size_t(slot[a])];
     return 0.0;
   }
 
@@ -93,18 +90,13 @@ class SymmetricBlockMatrix {
   void multiply(const Eigen::VectorXd& x, Eigen::VectorXd& y) const;
   long rows() const { return long(node_dof_.size()); }
   long blocks() const { return long(column_.size()); }
-  long stored_blocks() const { return long(value_.size()); }  // a mirrored pair counts once
   double bytes() const;
 
  private:
   std::vector<long> row_start_;               // of each node's blocks
   std::vector<int> column_;                   // node of each block
-  std::vector<int> slot_;                     // each block's values in value_
-  std::vector<std::array<double, 6>> value_;  // xx yy zz yz xz xy, once for a mirrored pair
+  std::vector<std::array<double, 6>> value_;  // xx yy zz yz xz xy
   void index_dofs();  // dof_of_ and the product's scratch, once node_dof_ is set
-  // Row i's block at node j: the slot of its mirror (j, i) where that holds the same bits,
-  // else a new one.
-  int shared_slot(long i, int j, const std::array<double, 6>& block);
 
   std::vector<long> node_dof_;
   std::vector<long> dof_of_;         // free unknown of 3 × node + component, −1 where supported

@@ -49,12 +49,10 @@ class LinearNetwork {
     const bool bonded = model.options.platens == Platens::bonded;
     const double travel = 0.5 * strain * model.platen_gap;
     dof_.assign(3 * ns, -1);
-    prescribed_.assign(3 * ns, 0.0);
     std::vector<char> fixed(3 * ns, 0);
     for (std::size_t i = 0; i < ns; ++i) {
       if (model.platen[i] == 0) continue;
       fixed[3 * i + 2] = 1;
-      prescribed_[3 * i + 2] = -model.platen[i] * travel;  // top (+1) moves down, bottom up
       if (bonded) fixed[3 * i] = fixed[3 * i + 1] = 1;
     }
     travel_ = travel;
@@ -72,6 +70,12 @@ class LinearNetwork {
     return (1.0 / model_.bonds.initial_length[bond]) * model_.offset0(bond);
   }
   long dof(std::size_t sphere, int component) const { return dof_[3 * sphere + component]; }
+  // A supported component's prescribed displacement: the platens' z, the top (+1) moving down
+  // and the bottom up; zero elsewhere (the pins, bonded platens' x and y).
+  double prescribed(std::size_t sphere, int component) const {
+    const int side = model_.platen[sphere];
+    return component == 2 && side != 0 ? -side * travel_ : 0.0;
+  }
 
   // Full displacement field: the free values (in metres) plus the prescribed platen motion, or
   // zero on the supports (`with_supports` false: the linear part of the map).
@@ -80,7 +84,7 @@ class LinearNetwork {
     for (std::size_t i = 0; i < u.size(); ++i)
       for (int c = 0; c < 3; ++c) {
         const long d = dof_[3 * i + c];
-        u[i][c] = d >= 0 ? free(d) : with_supports ? prescribed_[3 * i + c] : 0.0;
+        u[i][c] = d >= 0 ? free(d) : with_supports ? prescribed(i, c) : 0.0;
       }
     return u;
   }
@@ -335,7 +339,6 @@ class LinearNetwork {
   mutable std::vector<std::array<double, 9>> gradient_;
   mutable std::vector<Vec3> bond_force_;  // of the last forces() pass, on each bond's end i
   std::vector<long> dof_;
-  std::vector<double> prescribed_;
   long free_count_ = 0;
   double travel_ = 0;
 };
@@ -459,7 +462,6 @@ class FixedPointMap {
     const Vec3 L = model.packing.box.size;
     u_scale_ = std::max(strain, 1e-12) * std::max({L.x, L.y, L.z});
     s_scale_ = std::max(strain, 1e-12) * model.material.E;
-    prescribed_only_ = net.displacements(Vector::Zero(net.free_count()));
   }
 
   long size() const { return net_.free_count() + 6 * long(model_.spheres()); }
@@ -505,23 +507,17 @@ class FixedPointMap {
   // ... and the whole of z = M v: z_σ = v_σ + S₀(z_u), S₀ the stress of the springs alone at
   // z_u (supports at rest, no lag). Linear in (v, z_u) jointly.
   Vector expand(const Vector& v, const Vector& z_u) const {
-    const long nf = net_.free_count();
-    net_.forces(net_.displacements(u_scale_ * z_u, false), 0.0, {}, {}, force_, sum_);
     Vector z(size());
-    z.head(nf) = z_u;
-    stress_.resize(model_.spheres());
-    for (std::size_t i = 0; i < model_.spheres(); ++i)
-      stress_[i] = sphere_stress(model_, i, sum_[i]);
-    take_donor_stresses(model_, stress_);
-    for (std::size_t i = 0; i < model_.spheres(); ++i) {
-      const SymTensor& s = stress_[i];
-      const double w[6] = {s.xx, s.yy, s.zz, s.yz, s.xz, s.xy};
-      for (int k = 0; k < 6; ++k) {
-        const long d = nf + 6 * long(i) + k;
-        z(d) = v(d) + w[k] / s_scale_;
-      }
-    }
+    z.head(net_.free_count()) = z_u;
+    expanded_stresses(v, z_u, [&z](long d, double value) { z(d) = value; });
     return z;
+  }
+  // ‖expand(v, z_u)‖ without forming it: the checks need only the norm (72 MB less at 10^6
+  // spheres while the check's solve runs beside the full Krylov basis).
+  double expanded_norm(const Vector& v, const Vector& z_u) const {
+    double sum = z_u.squaredNorm();
+    expanded_stresses(v, z_u, [&sum](long, double value) { sum += value * value; });
+    return std::sqrt(sum);
   }
   // K's diagonal on the free DOFs (the scaling D of the force equations).
   void set_diagonal(Vector diagonal) { diagonal_ = std::move(diagonal); }
@@ -539,8 +535,11 @@ class FixedPointMap {
     const std::vector<SymTensor> lag_stress = stresses(x);
     // Forces with the free displacements at zero: the prescribed motion and the extra terms.
     const double travel = net_.platen_travel(with_supports);
-    net_.forces(with_supports ? prescribed_only_ : at_rest_, travel, lag_stress, lag_u, force_,
-                sum_);
+    // The platen motion with every free DOF at zero (formed here, not held: update runs once
+    // or twice a solve).
+    const std::vector<Vec3> start =
+        with_supports ? net_.displacements(Vector::Zero(net_.free_count())) : std::vector<Vec3>{};
+    net_.forces(start, travel, lag_stress, lag_u, force_, sum_);
     Vector rhs(net_.free_count());
     for (std::size_t i = 0; i < model_.spheres(); ++i)
       for (int c = 0; c < 3; ++c)
@@ -550,16 +549,37 @@ class FixedPointMap {
     out.head(net_.free_count()) = (1.0 / u_scale_) * u_free;
     net_.forces(net_.displacements(u_free, with_supports), travel, lag_stress, lag_u, force_, sum_);
     const long o = net_.free_count();
-    stress_.resize(model_.spheres());
-    for (std::size_t i = 0; i < model_.spheres(); ++i)
-      stress_[i] = sphere_stress(model_, i, sum_[i]);
-    take_donor_stresses(model_, stress_);
+    const std::vector<SymTensor>& stress = stresses_from_sums();
     for (std::size_t i = 0; i < model_.spheres(); ++i) {
-      const SymTensor& s = stress_[i];
+      const SymTensor& s = stress[i];
       const double v[6] = {s.xx, s.yy, s.zz, s.yz, s.xz, s.xy};
       for (int k = 0; k < 6; ++k) out(o + 6 * i + k) = v[k] / s_scale_;
     }
     return out;
+  }
+
+  // z_σ = v_σ + S₀(z_u) / σ_s, unknown by unknown: visit(unknown, value).
+  template <class Visit>
+  void expanded_stresses(const Vector& v, const Vector& z_u, Visit&& visit) const {
+    const long nf = net_.free_count();
+    net_.forces(net_.displacements(u_scale_ * z_u, false), 0.0, {}, {}, force_, sum_);
+    const std::vector<SymTensor>& stress = stresses_from_sums();
+    for (std::size_t i = 0; i < model_.spheres(); ++i) {
+      const SymTensor& s = stress[i];
+      const double w[6] = {s.xx, s.yy, s.zz, s.yz, s.xz, s.xy};
+      for (int k = 0; k < 6; ++k) {
+        const long d = nf + 6 * long(i) + k;
+        visit(d, v(d) + w[k] / s_scale_);
+      }
+    }
+  }
+
+  // The Σ l ⊗ F sums of the last force pass turned into the spheres' stresses in place (a
+  // second array would cost 48 MB at 10^6 spheres).
+  const std::vector<SymTensor>& stresses_from_sums() const {
+    for (std::size_t i = 0; i < model_.spheres(); ++i) sum_[i] = sphere_stress(model_, i, sum_[i]);
+    take_donor_stresses(model_, sum_);
+    return sum_;
   }
 
   Vector equilibrium(const Vector& x, bool with_supports) const {
@@ -572,12 +592,9 @@ class FixedPointMap {
       for (int c = 0; c < 3; ++c)
         if (const long d = net_.dof(i, c); d >= 0)
           out(d) = force_[i][c] / (diagonal_(d) * u_scale_);
-    stress_.resize(model_.spheres());
-    for (std::size_t i = 0; i < model_.spheres(); ++i)
-      stress_[i] = sphere_stress(model_, i, sum_[i]);
-    take_donor_stresses(model_, stress_);
+    const std::vector<SymTensor>& stress = stresses_from_sums();
     for (std::size_t i = 0; i < model_.spheres(); ++i) {
-      const SymTensor& s = stress_[i];
+      const SymTensor& s = stress[i];
       const double w[6] = {s.xx, s.yy, s.zz, s.yz, s.xz, s.xy};
       for (int k = 0; k < 6; ++k) {
         const long d = nf + 6 * long(i) + k;
@@ -593,10 +610,8 @@ class FixedPointMap {
   Vector diagonal_;
   double u_scale_ = 1, s_scale_ = 1;
   double solve_tolerance_ = 1e-12;
-  std::vector<Vec3> prescribed_only_;  // the platen motion with every free DOF at zero
-  const std::vector<Vec3> at_rest_;    // empty: every sphere at rest (LinearNetwork::forces)
   mutable std::vector<Vec3> force_;
-  mutable std::vector<SymTensor> sum_, stress_;
+  mutable std::vector<SymTensor> sum_;
 };
 
 // Restarted GMRES (modified Gram-Schmidt, Givens rotations) for (I − L) x = b, where L is the
@@ -705,11 +720,13 @@ GmresOutcome gmres(const Apply& apply, const Vector& b, Vector& x, double tolera
 // grows as r loses its rough part); a check that fails leaves the Krylov basis as it was.
 // `reference`: the norm the fixed-point residual is relative to (the map's affine part);
 // `residual(x)`: b − A x, computed without b.
-template <class Basis, class Apply, class Residual, class Precondition, class Expand>
+template <class Basis, class Apply, class Residual, class Precondition, class Expand,
+          class ExpandedNorm>
 GmresOutcome flexible_gmres(const Apply& apply, const Residual& residual,
                             const Precondition& precondition, const Expand& expand,
-                            double reference, Vector& x, double tolerance, double loose,
-                            double tight, int max_iterations, int restart) {
+                            const ExpandedNorm& expanded_norm, double reference, Vector& x,
+                            double tolerance, double loose, double tight, int max_iterations,
+                            int restart) {
   using Scalar = typename Basis::Scalar;
   GmresOutcome out;
   if (reference == 0) {
@@ -751,14 +768,14 @@ GmresOutcome flexible_gmres(const Apply& apply, const Residual& residual,
     const double beta = r.norm();
     double checked = 0;
     if (beta > 0 && first) {
-      checked = expand(r, precondition(r, loose)).norm();
+      checked = expanded_norm(r, precondition(r, loose));
       if (checked > 1e3 * tolerance * reference) {
         out.residual = checked / reference;  // an estimate, to 10 %: not the verdict
         ratio = std::max(ratio, checked / beta);
         return true;
       }
     }
-    if (beta > 0) checked = expand(r, precondition(r, check_tolerance)).norm();
+    if (beta > 0) checked = expanded_norm(r, precondition(r, check_tolerance));
     out.residual = checked / reference;
     if (out.residual <= tolerance) {
       out.converged = true;
@@ -777,11 +794,16 @@ GmresOutcome flexible_gmres(const Apply& apply, const Residual& residual,
   };
   if (!check(x, true)) return out;
   while (out.iterations < max_iterations) {
-    const Vector r = residual(x);
-    const double beta = r.norm();
-    V[0] = (r / beta).template cast<Scalar>();
+    // A cycle's vectors are not read by the next one: released, so that a last cycle shorter
+    // than the restart holds only its own (96 MB less at 10^6 spheres, in the final check).
+    for (Basis& v : V) Basis().swap(v);
+    for (Basis& z : Z) Basis().swap(z);
     g.setZero();
-    g(0) = beta;
+    {  // r only while v_0 is formed: held through the cycle it would cost 72 MB at 10^6 spheres
+      const Vector r = residual(x);
+      g(0) = r.norm();
+      V[0] = (r / g(0)).template cast<Scalar>();
+    }
     int k = 0;
     bool go_on = true;
     for (; k < m && out.iterations < max_iterations && go_on; ++k) {
@@ -906,7 +928,8 @@ StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options)
             [&](const Vector& v, double tolerance) {
               return map.precondition_displacements(v, tolerance);
             },
-            [&](const Vector& v, const Vector& z) { return map.expand(v, z); }, reference, x,
+            [&](const Vector& v, const Vector& z) { return map.expand(v, z); },
+            [&](const Vector& v, const Vector& z) { return map.expanded_norm(v, z); }, reference, x,
             options.tolerance, std::max(options.preconditioner_tolerance, tight), tight,
             options.max_iterations, options.restart > 0 ? options.restart : 20);
       };
@@ -991,6 +1014,9 @@ StaticResult run_ucs_static(const UcsModel& model, const StaticOptions& options)
   }
   r.spring_solves = springs.solves();
   r.cg_iterations = springs.cg_iterations();
+  // Nothing below solves with the springs: the hierarchy (1.1 GB at 10^6 spheres) goes before
+  // the explicit solver's state is built, which would otherwise set the run's peak.
+  built.reset();
   if (!spring_failure.empty()) {
     r.failure = spring_failure;
   } else if (!r.converged) {

@@ -395,48 +395,6 @@ TEST(SymmetricBlocks, MultiplyLikeTheScalarRows) {
 // and its mirror). The hierarchy set up on the blocks (the scalar first level never formed) is
 // the one the scalar setup builds on those same rows, every prolongation and coarse operator to
 // the bit, and solves like the one built on K.
-// A chain of three nodes, 0 – 1 – 2, every component free: 7 blocks, of which the two mirrored
-// pairs are stored once (3 diagonal + 2). A mirror that differs in its last bit is kept apart,
-// and each row still multiplies with its own block.
-TEST(SymmetricBlocks, MirroredBlocksAreStoredOnce) {
-  using RowMatrix = Eigen::SparseMatrix<double, Eigen::RowMajor>;
-  Eigen::MatrixXd dense = Eigen::MatrixXd::Zero(9, 9);
-  auto symmetric_block = [](double a) {
-    Eigen::Matrix3d b;
-    b << a, 0.1 * a, 0.2 * a, 0.1 * a, 2 * a, 0.3 * a, 0.2 * a, 0.3 * a, 3 * a;
-    return b;
-  };
-  for (int n = 0; n < 3; ++n) dense.block(3 * n, 3 * n, 3, 3) = symmetric_block(10.0 + n);
-  dense.block(0, 3, 3, 3) = dense.block(3, 0, 3, 3) = symmetric_block(-1.5);
-  dense.block(3, 6, 3, 3) = dense.block(6, 3, 3, 3) = symmetric_block(-2.5);
-  const std::vector<long> node_dof = {0, 1, 2, 3, 4, 5, 6, 7, 8};
-  const RowMatrix A = dense.sparseView();
-  const Eigen::SparseMatrix<double> lower =
-      Eigen::SparseMatrix<double>(A).triangularView<Eigen::Lower>();
-  const SymmetricBlockMatrix from_lower = SymmetricBlockMatrix::from_lower(lower, node_dof);
-  const SymmetricBlockMatrix from_rows(A, node_dof);
-  EXPECT_EQ(from_lower.blocks(), 7);
-  EXPECT_EQ(from_lower.stored_blocks(), 5);
-  EXPECT_EQ(from_rows.stored_blocks(), 5);
-  Eigen::VectorXd x(9), y;
-  for (int k = 0; k < 9; ++k) x(k) = 1.0 + 0.5 * k;
-  const Eigen::VectorXd expected = dense * x;
-  for (const SymmetricBlockMatrix* m : {&from_lower, &from_rows}) {
-    m->multiply(x, y);
-    for (int k = 0; k < 9; ++k) EXPECT_NEAR(y(k), expected(k), 1e-13 * expected.norm()) << k;
-  }
-  // Row 2's block at node 1 one ulp away from its mirror, row 1's block at node 2 (A symmetric
-  // only to round-off): not shared, and each row's product reads its own block.
-  Eigen::MatrixXd skewed = dense;
-  skewed(6, 3) = std::nextafter(skewed(6, 3), 0.0);
-  const RowMatrix B = skewed.sparseView();
-  const SymmetricBlockMatrix apart(B, node_dof);
-  EXPECT_EQ(apart.stored_blocks(), 6);
-  apart.multiply(x, y);
-  const Eigen::VectorXd expected_b = skewed * x;
-  for (int k = 0; k < 9; ++k) EXPECT_NEAR(y(k), expected_b(k), 1e-13 * expected_b.norm()) << k;
-}
-
 TEST(SymmetricBlocks, FromTheLowerTriangleAndTheHierarchyOnThem) {
   RandomPackingParameters rp;
   rp.box = Box{{0.1, 0.1, 0.1}};
@@ -453,9 +411,6 @@ TEST(SymmetricBlocks, FromTheLowerTriangleAndTheHierarchyOnThem) {
   const SymmetricBlockMatrix both(A, s.node_dof);
   const SymmetricBlockMatrix lower = SymmetricBlockMatrix::from_lower(s.lower, s.node_dof);
   ASSERT_EQ(lower.blocks(), both.blocks());
-  // Each mirrored pair once: about half the blocks (the diagonal ones are their own mirror).
-  EXPECT_LT(lower.stored_blocks(), 0.6 * double(lower.blocks()));
-  EXPECT_EQ(both.stored_blocks(), lower.stored_blocks());
   Eigen::VectorXd x(A.rows()), y1, y2;
   for (Eigen::Index k = 0; k < x.size(); ++k) x(k) = std::sin(0.61 * double(k) + 0.3);
   both.multiply(x, y1);
