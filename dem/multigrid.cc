@@ -437,7 +437,7 @@ SymmetricBlockMatrix SymmetricBlockMatrix::from_lower(const Eigen::SparseMatrix<
 
 double SymmetricBlockMatrix::bytes() const {
   return double(column_.size()) * (sizeof(int) + sizeof(std::array<double, 6>)) +
-         double(row_start_.size() + node_dof_.size()) * sizeof(long) +
+         double(row_start_.size() + node_dof_.size() + dof_of_.size()) * sizeof(long) +
          double(x3_.size() + y3_.size()) * sizeof(double);
 }
 

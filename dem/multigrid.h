@@ -112,9 +112,9 @@ class MultigridSolver {
   MultigridSolver(Eigen::SparseMatrix<double>&& lower, const std::vector<int>& component,
                   const MultigridOptions& options = {});
   // With `node_dof` (3 × node + component of each unknown, as SymmetricBlockMatrix reads it),
-  // the first level is kept as 3×3 blocks once the hierarchy is built, and its scalar rows
-  // freed: half the memory and the bytes of the product that dominate a solve
-  // (level_operator(0) is then empty).
+  // the first level is built as 3×3 blocks straight from `lower` and set up on them (its
+  // scalar rows are never formed): half the memory and the bytes of the product that dominate
+  // a solve (level_operator(0) is then empty).
   MultigridSolver(Eigen::SparseMatrix<double>&& lower, const std::vector<int>& component,
                   const std::vector<long>& node_dof, const MultigridOptions& options = {});
   MultigridSolver(const Eigen::SparseMatrix<double>& lower, const std::vector<int>& component,
@@ -157,7 +157,7 @@ class MultigridSolver {
   struct Level {
     RowMatrix A;                  // this level's operator (full, symmetric)
     RowMatrix P;                  // prolongation from the next level (restriction: its transpose)
-    long rows = 0, nonzeros = 0;  // of A (kept when the first level's A is freed for blocks_)
+    long rows = 0, nonzeros = 0;  // of A (on blocks: the nonzeros of their scalar rows)
     Eigen::VectorXd inverse_diagonal;
     double lambda_max = 0;  // of D^-1 A, estimated
   };

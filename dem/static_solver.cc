@@ -230,9 +230,10 @@ class LinearNetwork {
     const double nu = model_.material.nu;
     const bool strain_source =
         shear && model_.options.shear_source == ModelOptions::ShearSource::strain;
-    if (strain_source)
-      displacement_gradients(model_, lag_u.empty() ? std::vector<Vec3>(model_.spheres()) : lag_u,
-                             gradient_);
+    if (strain_source && lag_u.empty())  // zeros only here: a conditional would copy lag_u
+      displacement_gradients(model_, std::vector<Vec3>(model_.spheres()), gradient_);
+    else if (strain_source)
+      displacement_gradients(model_, lag_u, gradient_);
     const double G = shear_modulus(model_.material.E, nu);
     const long nb = long(model_.bonds.size()), ns = long(model_.spheres());
     bond_force_.resize(std::size_t(nb));
