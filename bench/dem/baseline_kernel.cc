@@ -74,7 +74,7 @@ void bond_pass(const UcsModel& model, DemState& state, BaselineScratch& scratch,
 #pragma omp parallel for schedule(static)
   for (long b = 0; b < nb; ++b) {
     const int i = bi[b], j = bj[b];
-    const Vec3 d = model.offset0(b) + state.u[j] - state.u[i];
+    const Vec3 d = scratch.offset0[b] + state.u[j] - state.u[i];
     const double length = norm(d);
     BondState s;
     s.n = (1.0 / length) * d;
@@ -151,6 +151,11 @@ void baseline_evaluate_bond_forces(const UcsModel& model, DemState& state, Basel
       scratch.sphere_bond_branch[k] =
           entry >= 0 ? model.branch_i[std::size_t(entry)] : model.branch_j[std::size_t(~entry)];
     }
+  }
+  if (scratch.offset0.size() != model.bonds.size()) {
+    // The model's per-bond offsets as they were (the model now computes them where read).
+    scratch.offset0.resize(model.bonds.size());
+    for (std::size_t b = 0; b < model.bonds.size(); ++b) scratch.offset0[b] = model.offset0(b);
   }
   if (model.options.law.poisson_term)
     bond_pass<PoissonNormal, StressShear, ExtraTermsEverywhere>(model, state, scratch, dt,

@@ -16,6 +16,7 @@ struct BaselineScratch {
   };
   std::vector<BondResult> bond_result;
   std::vector<double> sphere_bond_branch;  // |l| of the sphere's end, per sphere_bonds entry
+  std::vector<Vec3> offset0;  // X0_j − X0_i per bond, streamed as the model then stored it
 };
 
 // The standard law (both extra terms off) or the improved one (both on), no rotations, no
