@@ -256,10 +256,9 @@ void symmetrise(RowMatrix& G) {
   G.data().squeeze();
 }
 
-}  // namespace
-
-SymmetricBlockMatrix::SymmetricBlockMatrix(const RowMatrix& A, const std::vector<long>& node_dof)
-    : node_dof_(node_dof) {
+// Either triangle or both: square, one node numbering an unknown, increasing and non-negative.
+template <class Matrix>
+void check_numbering(const Matrix& A, const std::vector<long>& node_dof) {
   const Eigen::Index n = A.rows();
   if (A.cols() != n || Eigen::Index(node_dof.size()) != n)
     throw std::invalid_argument("block matrix: matrix and numbering disagree in size");
@@ -268,6 +267,14 @@ SymmetricBlockMatrix::SymmetricBlockMatrix(const RowMatrix& A, const std::vector
       throw std::invalid_argument("block matrix: the node numbering is not increasing");
   if (n > 0 && node_dof.front() < 0)
     throw std::invalid_argument("block matrix: a negative node numbering");
+}
+
+}  // namespace
+
+SymmetricBlockMatrix::SymmetricBlockMatrix(const RowMatrix& A, const std::vector<long>& node_dof)
+    : node_dof_(node_dof) {
+  const Eigen::Index n = A.rows();
+  check_numbering(A, node_dof);
   const long nodes = n > 0 ? node_dof.back() / 3 + 1 : 0;
   row_start_.assign(std::size_t(nodes) + 1, 0);
   // The free unknowns of a node are consecutive (increasing numbering): [first[i], first[i+1]).
@@ -345,13 +352,7 @@ SymmetricBlockMatrix SymmetricBlockMatrix::from_lower(const Eigen::SparseMatrix<
                                                       const std::vector<long>& node_dof) {
   using ColMatrix = Eigen::SparseMatrix<double>;
   const Eigen::Index n = lower.rows();
-  if (lower.cols() != n || Eigen::Index(node_dof.size()) != n)
-    throw std::invalid_argument("block matrix: matrix and numbering disagree in size");
-  for (std::size_t d = 1; d < node_dof.size(); ++d)
-    if (!(node_dof[d] > node_dof[d - 1]))
-      throw std::invalid_argument("block matrix: the node numbering is not increasing");
-  if (n > 0 && node_dof.front() < 0)
-    throw std::invalid_argument("block matrix: a negative node numbering");
+  check_numbering(lower, node_dof);
   SymmetricBlockMatrix m;
   m.node_dof_ = node_dof;
   const long nodes = n > 0 ? node_dof.back() / 3 + 1 : 0;

@@ -549,38 +549,30 @@ class FixedPointMap {
     Vector out(size());
     out.head(net_.free_count()) = (1.0 / u_scale_) * u_free;
     net_.forces(net_.displacements(u_free, with_supports), travel, lag_stress, lag_u, force_, sum_);
-    const long o = net_.free_count();
-    const std::vector<SymTensor>& stress = stresses_from_sums();
-    for (std::size_t i = 0; i < model_.spheres(); ++i) {
-      const SymTensor& s = stress[i];
-      const double v[6] = {s.xx, s.yy, s.zz, s.yz, s.xz, s.xy};
-      for (int k = 0; k < 6; ++k) out(o + 6 * i + k) = v[k] / s_scale_;
-    }
+    for_each_stress_unknown([&out](long d, double stress) { out(d) = stress; });
     return out;
   }
 
   // z_σ = v_σ + S₀(z_u) / σ_s, unknown by unknown: visit(unknown, value).
   template <class Visit>
   void expanded_stresses(const Vector& v, const Vector& z_u, Visit&& visit) const {
-    const long nf = net_.free_count();
     net_.forces(net_.displacements(u_scale_ * z_u, false), 0.0, {}, {}, force_, sum_);
-    const std::vector<SymTensor>& stress = stresses_from_sums();
-    for (std::size_t i = 0; i < model_.spheres(); ++i) {
-      const SymTensor& s = stress[i];
-      const double w[6] = {s.xx, s.yy, s.zz, s.yz, s.xz, s.xy};
-      for (int k = 0; k < 6; ++k) {
-        const long d = nf + 6 * long(i) + k;
-        visit(d, v(d) + w[k] / s_scale_);
-      }
-    }
+    for_each_stress_unknown([&](long d, double stress) { visit(d, v(d) + stress); });
   }
 
-  // The Σ l ⊗ F sums of the last force pass turned into the spheres' stresses in place (a
-  // second array would cost 48 MB at 10^6 spheres).
-  const std::vector<SymTensor>& stresses_from_sums() const {
+  // The last force pass's stresses, unknown by unknown: visit(unknown, σ / σ_s). The Σ l ⊗ F
+  // sums become the spheres' stresses in place (a second array would cost 48 MB at 10^6
+  // spheres).
+  template <class Visit>
+  void for_each_stress_unknown(Visit&& visit) const {
     for (std::size_t i = 0; i < model_.spheres(); ++i) sum_[i] = sphere_stress(model_, i, sum_[i]);
     take_donor_stresses(model_, sum_);
-    return sum_;
+    const long nf = net_.free_count();
+    for (std::size_t i = 0; i < model_.spheres(); ++i) {
+      const SymTensor& s = sum_[i];
+      const double w[6] = {s.xx, s.yy, s.zz, s.yz, s.xz, s.xy};
+      for (int k = 0; k < 6; ++k) visit(nf + 6 * long(i) + k, w[k] / s_scale_);
+    }
   }
 
   Vector equilibrium(const Vector& x, bool with_supports) const {
@@ -593,15 +585,7 @@ class FixedPointMap {
       for (int c = 0; c < 3; ++c)
         if (const long d = net_.dof(i, c); d >= 0)
           out(d) = force_[i][c] / (diagonal_(d) * u_scale_);
-    const std::vector<SymTensor>& stress = stresses_from_sums();
-    for (std::size_t i = 0; i < model_.spheres(); ++i) {
-      const SymTensor& s = stress[i];
-      const double w[6] = {s.xx, s.yy, s.zz, s.yz, s.xz, s.xy};
-      for (int k = 0; k < 6; ++k) {
-        const long d = nf + 6 * long(i) + k;
-        out(d) = w[k] / s_scale_ - x(d);
-      }
-    }
+    for_each_stress_unknown([&](long d, double stress) { out(d) = stress - x(d); });
     return out;
   }
 
