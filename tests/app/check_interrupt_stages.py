@@ -14,7 +14,7 @@ import time
 
 exe, small_scene = sys.argv[1:3]
 failures = 0
-WAIT = 1.5      # seconds into the stage before the signal
+WAIT = 1.5      # seconds into the stage before the signal (the report: once its plots have begun)
 BOUND = 8.0     # the exit must follow the signal within this (the tool's own bound is 2 s)
 
 
@@ -43,7 +43,7 @@ def handlers_installed(pid):
     return False
 
 
-def interrupt(label, args, target, sig=signal.SIGTERM, started=None):
+def interrupt(label, args, target, sig=signal.SIGTERM, started=None, wait=WAIT):
     global failures
     before = tree_digest(target)
     p = subprocess.Popen([exe] + args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
@@ -52,7 +52,7 @@ def interrupt(label, args, target, sig=signal.SIGTERM, started=None):
     while (not handlers_installed(p.pid) or (started is not None and not started(p.pid))) and \
             p.poll() is None and time.time() - t0 < 120:
         time.sleep(0.02)
-    time.sleep(WAIT)
+    time.sleep(wait)
     sent = time.time()
     p.send_signal(sig)
     try:
@@ -83,6 +83,15 @@ def scene_file(tmp, name, changes):
     return path
 
 
+def has_child(pid):
+    """The process has started a child (the report's /usr/bin/python3 drawing the plots)."""
+    try:
+        return any(open(f"/proc/{pid}/task/{t}/children").read().split()
+                   for t in os.listdir(f"/proc/{pid}/task"))
+    except OSError:
+        return False
+
+
 def staging_exists(tmp):
     """The process's own staging folder exists: its stages have begun."""
     return lambda pid: any(n.endswith(f".staging-{pid}") for n in os.listdir(tmp))
@@ -106,7 +115,8 @@ with tempfile.TemporaryDirectory() as tmp:
     subprocess.run([exe, "packing", small_fem, "--out", packing], check=True, capture_output=True)
     interrupt("packing generator", ["packing", big_random, "--out", packing], packing)
 
-    big_areas = scene_file(tmp, "big_areas", {"specimen": {"size": [0.4, 0.4, 0.4]},
+    # About 700k spheres: 8 s of CGAL on a fast 2-core machine, so that 1.5 s is well inside.
+    big_areas = scene_file(tmp, "big_areas", {"specimen": {"size": [0.7, 0.7, 0.7]},
                                               "packing": {"kind": "staggered",
                                                           "diameter": 0.01}})
     interrupt("areas stage", ["areas", big_areas, "--out", out], out,
@@ -114,7 +124,10 @@ with tempfile.TemporaryDirectory() as tmp:
 
     # The report rewrites its own files (each atomically); the run's results stay as they were.
     subprocess.run([exe, "report", out], check=True, capture_output=True)
-    interrupt("report", ["report", out], os.path.join(out, "summary.json"))
+    # The report itself takes about a second (most of it matplotlib's start), so the signal
+    # comes 0.2 s after its plotting process has started, not after a fixed wait.
+    interrupt("report", ["report", out], os.path.join(out, "summary.json"), started=has_child,
+              wait=0.2)
 
     # The next run on the same output cleans what the interrupted ones left beside it.
     subprocess.run([exe, "run", small_fem, "--out", out, "--quiet"], check=True,
