@@ -569,6 +569,35 @@ KernelSchedule kernel_schedule(const BondList& bonds, std::size_t spheres) {
   return k;
 }
 
+namespace {
+
+// The first sphere of thread `thread`'s part whose bonds may reach a later part.
+long reaching_begin(const KernelSchedule& schedule, long ns, int threads, int thread) {
+  const long begin = ns * thread / threads, end = ns * (thread + 1) / threads;
+  return std::max<long>(begin, schedule.lowest_reaching[std::size_t(end)]);
+}
+
+// Where thread `thread`'s inner bonds (both ends in its part) computed before the barrier end,
+// on a chunk boundary: about as many bonds as the most any thread owns on its reaching spheres,
+// less its own.
+long early_inner_end(const KernelSchedule& schedule, long ns, int threads, int thread) {
+  const int* own = schedule.own_bond_offset.data();
+  auto reaching_bonds = [&](int t) {
+    const long end = ns * (t + 1) / threads;
+    return long(own[end] - own[reaching_begin(schedule, ns, threads, t)]);
+  };
+  long most = 0;
+  for (int t = 0; t < threads; ++t) most = std::max(most, reaching_bonds(t));
+  const long budget = most - reaching_bonds(thread);
+  const long begin = ns * thread / threads, end = ns * (thread + 1) / threads;
+  long early = begin;
+  while (early < end && own[early] - own[begin] < budget)
+    early = std::min(end, early + sphere_chunk);
+  return early;
+}
+
+}  // namespace
+
 void run_bond_kernel(const UcsModel& model, DemState& state, double dt, bool store_bond_forces) {
   const BondKernel& kernel = model.kernel;
   const KernelSchedule& schedule = model.schedule;
@@ -604,15 +633,24 @@ void run_bond_kernel(const UcsModel& model, DemState& state, double dt, bool sto
     const long begin = ns * thread / threads, end = ns * (thread + 1) / threads;
     // The bonds that reach past `end` first, while every stress is still the lagged one: their
     // end j belongs to a later thread, which reads them, and whose stresses they read.
-    for (long s = std::max<long>(begin, schedule.lowest_reaching[std::size_t(end)]); s < end; ++s)
+    for (long s = reaching_begin(schedule, ns, threads, thread); s < end; ++s)
       kernel.bond_range(model, state, dt, store_bond_forces, own[s], own[s + 1], int(end), int(ns));
+    // Until every thread has done that, the others compute their first chunks' inner bonds, as
+    // many as the thread with the most reaching bonds has more than this one: the last thread
+    // has none, and would otherwise wait a plane of bonds at the barrier. They read only this
+    // thread's spheres, which nobody updates before the barrier, so the bits are the same.
+    const long early = early_inner_end(schedule, ns, threads, thread);
+    for (long first = begin; first < early; first += sphere_chunk)
+      kernel.bond_range(model, state, dt, store_bond_forces, own[first],
+                        own[std::min(early, first + sphere_chunk)], 0, int(end));
 #pragma omp barrier
     // Then chunk by chunk, each chunk's own bonds and then its spheres: a sphere's bonds with a
     // lower end i were computed with an earlier chunk (or above), those with i = the sphere with
     // this one, and the bonds still to come read only stresses of later spheres.
     for (long first = begin; first < end; first += sphere_chunk) {
       const long last = std::min(end, first + sphere_chunk);
-      kernel.bond_range(model, state, dt, store_bond_forces, own[first], own[last], 0, int(end));
+      if (first >= early)
+        kernel.bond_range(model, state, dt, store_bond_forces, own[first], own[last], 0, int(end));
       kernel.sphere_range(model, state, first, last);
     }
   }
