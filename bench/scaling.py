@@ -135,6 +135,8 @@ def main():
               f"- static time to the answer: p = {fit(*sub('static_answer_s')):.2f} over all "
               "sizes; with the multigrid spring solver (above 50,000 unknowns, `docs/dem.md`) "
               f"p = {fit(*multigrid('static_answer_s')):.2f}",
+              f"- static setup (the multigrid hierarchy, from the spring matrix): "
+              f"p = {fit(*multigrid('static_factor_s')):.2f}",
               f"- memory of the explicit run: {bytes_per_bond:.0f} bytes per bond, i.e. "
               f"{bytes_per_bond * bonds_per_sphere:.0f} per sphere with {bonds_per_sphere:.1f} "
               "bonds per sphere (slope of the peak RSS between the two largest runs; model, "
@@ -145,7 +147,7 @@ def main():
         old = open(args.out + ".md").read()
         begin = "<!-- distributed: written by bench/distributed_scaling.py -->"
         if begin in old:
-            kept = "\n" + old[old.index(begin):]
+            kept = old[old.index(begin):]
     with open(args.out + ".md", "w") as f:
         f.write("\n".join(lines) + "\n" + kept)
     print(f"wrote {args.out}.md and {args.out}.csv", file=sys.stderr)
