@@ -577,9 +577,8 @@ long reaching_begin(const KernelSchedule& schedule, long ns, int threads, int th
   return std::max<long>(begin, schedule.lowest_reaching[std::size_t(end)]);
 }
 
-// Where thread `thread`'s inner bonds (both ends in its part) computed before the barrier end,
-// on a chunk boundary: about as many bonds as the most any thread owns on its reaching spheres,
-// less its own.
+// The sphere where thread `thread`'s inner bonds (both ends in its part) computed before the
+// barrier end: as many bonds as the most any thread owns on its reaching spheres, less its own.
 long early_inner_end(const KernelSchedule& schedule, long ns, int threads, int thread) {
   const int* own = schedule.own_bond_offset.data();
   auto reaching_bonds = [&](int t) {
@@ -590,10 +589,7 @@ long early_inner_end(const KernelSchedule& schedule, long ns, int threads, int t
   for (int t = 0; t < threads; ++t) most = std::max(most, reaching_bonds(t));
   const long budget = most - reaching_bonds(thread);
   const long begin = ns * thread / threads, end = ns * (thread + 1) / threads;
-  long early = begin;
-  while (early < end && own[early] - own[begin] < budget)
-    early = std::min(end, early + sphere_chunk);
-  return early;
+  return long(std::lower_bound(own + begin, own + end, own[begin] + budget) - own);
 }
 
 }  // namespace
@@ -640,17 +636,15 @@ void run_bond_kernel(const UcsModel& model, DemState& state, double dt, bool sto
     // has none, and would otherwise wait a plane of bonds at the barrier. They read only this
     // thread's spheres, which nobody updates before the barrier, so the bits are the same.
     const long early = early_inner_end(schedule, ns, threads, thread);
-    for (long first = begin; first < early; first += sphere_chunk)
-      kernel.bond_range(model, state, dt, store_bond_forces, own[first],
-                        own[std::min(early, first + sphere_chunk)], 0, int(end));
+    kernel.bond_range(model, state, dt, store_bond_forces, own[begin], own[early], 0, int(end));
 #pragma omp barrier
     // Then chunk by chunk, each chunk's own bonds and then its spheres: a sphere's bonds with a
     // lower end i were computed with an earlier chunk (or above), those with i = the sphere with
     // this one, and the bonds still to come read only stresses of later spheres.
     for (long first = begin; first < end; first += sphere_chunk) {
       const long last = std::min(end, first + sphere_chunk);
-      if (first >= early)
-        kernel.bond_range(model, state, dt, store_bond_forces, own[first], own[last], 0, int(end));
+      if (const long from = std::max(first, early); from < last)
+        kernel.bond_range(model, state, dt, store_bond_forces, own[from], own[last], 0, int(end));
       kernel.sphere_range(model, state, first, last);
     }
   }
