@@ -126,7 +126,8 @@ assert "material.nu" in ours[0] and not os.path.exists(bad_out) and leftovers(ba
 print("2 ranks: a bad case refused (%s)" % ours[0])
 
 # 2. A case process killed with SIGKILL: its row says so, the other cases complete.
-slow = {"dem.time_step_factor": 0.05}  # six times the steps: still running when killed
+# Fifteen times the steps (3.4 s on a fast 2-core machine): still running when signalled.
+slow = {"dem.time_step_factor": 0.02}
 sweep = write_sweep("kill", [{"dem.law": "improved"}, slow, {"dem.law": "standard"}],
                     base=slow_scene)
 killed = out + "_killed"
@@ -147,7 +148,10 @@ assert os.path.exists(os.path.join(killed, "cases", "002", "summary.json"))
 assert leftovers(killed) == [], leftovers(killed)
 print("killed case: a row (%s), the other two complete" % rows[1]["error"])
 
-# 3. Interrupted: SIGINT to mpirun, SIGTERM to a one-rank sweep; nothing left.
+# 3. Interrupted: SIGINT to mpirun, SIGTERM to a one-rank sweep; nothing left. Case 000 is
+# slow, so that the signal comes while it runs (a fast one can end, and the sweep with it,
+# before the signal).
+sweep = write_sweep("interrupt", [slow, slow, {"dem.law": "standard"}], base=slow_scene)
 for name, command, sig in [("_int2", ranks2, signal.SIGINT), ("_int1", [], signal.SIGTERM)]:
     target = out + name
     shutil.rmtree(target, ignore_errors=True)
