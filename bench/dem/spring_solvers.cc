@@ -90,7 +90,9 @@ int main(int argc, char** argv) {
   std::unique_ptr<MultigridSolver> amg;
   std::unique_ptr<MlSpringSolver> ml;
   if (solver == "amg")
-    amg = std::make_unique<MultigridSolver>(std::move(sys->lower), sys->component, amg_options);
+    // With the node numbers, as the static solver builds it: the first level as 3×3 blocks.
+    amg = std::make_unique<MultigridSolver>(std::move(sys->lower), sys->component, sys->node_dof,
+                                            amg_options);
   else
     ml = std::make_unique<MlSpringSolver>(std::move(sys->lower), sys->node_dof, sys->spheres);
   const double setup = seconds_since(setup_start);
