@@ -303,15 +303,13 @@ void finish_bond(const UcsModel& model, DemState& state, const BlockLanes& lanes
   }
 }
 
-// The bonds b in [first, last) whose end j lies in [j_begin, j_end): each bond's force from its
-// two spheres' state; every write is the bond's own. Block by block: gather what the block's
-// bonds read from their spheres, then compute all sixteen lanes in one loop (a block with a
-// bond out of range, or short, bond by bond).
+// The bonds b in [first, last): each bond's force from its two spheres' state; every write is
+// the bond's own. Block by block: gather what the block's bonds read from their spheres, then
+// compute all sixteen lanes in one loop (a short block, bond by bond).
 template <class Normal, class Tangential, class Extra, class Rotation, class Dashpot>
 [[gnu::always_inline]] inline void bond_range_in_lanes(const UcsModel& model, DemState& state,
                                                        double dt, bool store_bond_forces,
-                                                       long first_bond, long last_bond, int j_begin,
-                                                       int j_end) {
+                                                       long first_bond, long last_bond) {
   const double nu = model.material.nu;
   const double G = shear_modulus(model.material.E, nu);
   const bool store = store_bond_forces || Rotation::on;  // the moments need the tangential forces
@@ -324,7 +322,7 @@ template <class Normal, class Tangential, class Extra, class Rotation, class Das
     DemState::BondResult* __restrict results = state.bond_result.data() + first;
     bool all = true;
     for (long k = 0; k < bond_block; ++k) {  // a short block's last lanes are idle
-      const bool active = k < count && records[k].j >= j_begin && records[k].j < j_end;
+      const bool active = k < count;
       gather_lane<Normal, Tangential, Extra, Rotation>(model, state, lanes, k, first + k, active);
       all = all && active;
     }
@@ -351,9 +349,9 @@ template <class Normal, class Tangential, class Extra, class Rotation, class Das
 // with -ffp-contract=off), and the lanes' operations are IEEE's in either.
 template <class Normal, class Tangential, class Extra, class Rotation, class Dashpot>
 void bond_range(const UcsModel& model, DemState& state, double dt, bool store_bond_forces,
-                long first_bond, long last_bond, int j_begin, int j_end) {
+                long first_bond, long last_bond) {
   bond_range_in_lanes<Normal, Tangential, Extra, Rotation, Dashpot>(
-      model, state, dt, store_bond_forces, first_bond, last_bond, j_begin, j_end);
+      model, state, dt, store_bond_forces, first_bond, last_bond);
 }
 
 // An AVX2 instance only where the compiler can target it (x86); elsewhere the portable lanes.
@@ -367,9 +365,9 @@ void bond_range(const UcsModel& model, DemState& state, double dt, bool store_bo
 template <class Normal, class Tangential, class Extra, class Rotation, class Dashpot>
 [[gnu::target("avx2")]] void bond_range_avx2(const UcsModel& model, DemState& state, double dt,
                                              bool store_bond_forces, long first_bond,
-                                             long last_bond, int j_begin, int j_end) {
+                                             long last_bond) {
   bond_range_in_lanes<Normal, Tangential, Extra, Rotation, Dashpot>(
-      model, state, dt, store_bond_forces, first_bond, last_bond, j_begin, j_end);
+      model, state, dt, store_bond_forces, first_bond, last_bond);
 }
 #endif
 
@@ -436,7 +434,7 @@ auto choose(int index, F&& f) {
 }
 
 using Prepare = void (*)(const UcsModel&, DemState&);
-using BondRange = void (*)(const UcsModel&, DemState&, double, bool, long, long, int, int);
+using BondRange = void (*)(const UcsModel&, DemState&, double, bool, long, long);
 using SphereRange = void (*)(const UcsModel&, DemState&, long, long);
 
 int normal_index(const ModelOptions& o) {
@@ -571,26 +569,42 @@ KernelSchedule kernel_schedule(const BondList& bonds, std::size_t spheres) {
 
 namespace {
 
-// The first sphere of thread `thread`'s part whose bonds may reach a later part.
-long reaching_begin(const KernelSchedule& schedule, long ns, int threads, int thread) {
-  const long begin = ns * thread / threads, end = ns * (thread + 1) / threads;
-  return std::max<long>(begin, schedule.lowest_reaching[std::size_t(end)]);
-}
+// How the spheres are split among the threads of one evaluation, in contiguous parts.
+class ThreadParts {
+ public:
+  ThreadParts(const UcsModel& model, int threads)
+      : own_(model.schedule.own_bond_offset.data()),
+        lowest_reaching_(model.schedule.lowest_reaching.data()),
+        spheres_(long(model.spheres())),
+        threads_(threads) {}
 
-// The sphere where thread `thread`'s inner bonds (both ends in its part) computed before the
-// barrier end: as many bonds as the most any thread owns on its reaching spheres, less its own.
-long early_inner_end(const KernelSchedule& schedule, long ns, int threads, int thread) {
-  const int* own = schedule.own_bond_offset.data();
-  auto reaching_bonds = [&](int t) {
-    const long end = ns * (t + 1) / threads;
-    return long(own[end] - own[reaching_begin(schedule, ns, threads, t)]);
-  };
-  long most = 0;
-  for (int t = 0; t < threads; ++t) most = std::max(most, reaching_bonds(t));
-  const long budget = most - reaching_bonds(thread);
-  const long begin = ns * thread / threads, end = ns * (thread + 1) / threads;
-  return long(std::lower_bound(own + begin, own + end, own[begin] + budget) - own);
-}
+  // The first sphere of part t: equal counts of spheres. (Weighing a bond's force against its
+  // ends' sums to balance the bottom face's owned bonds measured the same, within the noise.)
+  long begin(int t) const { return spheres_ * t / threads_; }
+  long end(int t) const { return begin(t + 1); }
+
+  // The first sphere of part t whose bonds may reach a later part.
+  long reaching_begin(int t) const { return std::max<long>(begin(t), lowest_reaching_[end(t)]); }
+
+  // The sphere where part t's inner bonds (both ends in the part) computed before the barrier
+  // end: as many bonds as the most any part owns on its reaching spheres, less its own.
+  long early_inner_end(int t) const {
+    long most = 0;
+    for (int u = 0; u < threads_; ++u) most = std::max(most, reaching_bonds(u));
+    const long budget = most - reaching_bonds(t);
+    return long(
+        std::lower_bound(own_ + begin(t), own_ + reaching_begin(t), own_[begin(t)] + budget) -
+        own_);
+  }
+
+ private:
+  long reaching_bonds(int t) const { return long(own_[end(t)] - own_[reaching_begin(t)]); }
+
+  const int* own_;
+  const int* lowest_reaching_;
+  long spheres_;
+  int threads_;
+};
 
 }  // namespace
 
@@ -610,7 +624,7 @@ void run_bond_kernel(const UcsModel& model, DemState& state, double dt, bool sto
 #pragma omp for schedule(static)
       for (long first = 0; first < nb; first += sphere_chunk * 8)
         kernel.bond_range(model, state, dt, store_bond_forces, first,
-                          std::min(nb, first + sphere_chunk * 8), 0, int(ns));
+                          std::min(nb, first + sphere_chunk * 8));
 #pragma omp for schedule(static)
       for (long first = 0; first < ns; first += sphere_chunk)
         kernel.sphere_range(model, state, first, std::min(ns, first + sphere_chunk));
@@ -626,25 +640,28 @@ void run_bond_kernel(const UcsModel& model, DemState& state, double dt, bool sto
     threads = omp_get_num_threads();
 #endif
     // This thread's spheres [begin, end), and the bonds they own (their end i is in it).
-    const long begin = ns * thread / threads, end = ns * (thread + 1) / threads;
-    // The bonds that reach past `end` first, while every stress is still the lagged one: their
-    // end j belongs to a later thread, which reads them, and whose stresses they read.
-    for (long s = reaching_begin(schedule, ns, threads, thread); s < end; ++s)
-      kernel.bond_range(model, state, dt, store_bond_forces, own[s], own[s + 1], int(end), int(ns));
+    const ThreadParts parts(model, threads);
+    const long begin = parts.begin(thread), end = parts.end(thread);
+    // First the bonds of the spheres whose bonds may reach past `end`, while every stress is
+    // still the lagged one: a reaching bond's end j belongs to a later thread, which reads it,
+    // and whose stresses it reads. All their bonds, in one pass of full lanes: taking the
+    // reaching ones alone left this pass and the chunk's later one with part-filled blocks.
+    const long reaching = parts.reaching_begin(thread);
+    kernel.bond_range(model, state, dt, store_bond_forces, own[reaching], own[end]);
     // Until every thread has done that, the others compute their first chunks' inner bonds, as
     // many as the thread with the most reaching bonds has more than this one: the last thread
     // has none, and would otherwise wait a plane of bonds at the barrier. They read only this
     // thread's spheres, which nobody updates before the barrier, so the bits are the same.
-    const long early = early_inner_end(schedule, ns, threads, thread);
-    kernel.bond_range(model, state, dt, store_bond_forces, own[begin], own[early], 0, int(end));
+    const long early = parts.early_inner_end(thread);
+    kernel.bond_range(model, state, dt, store_bond_forces, own[begin], own[early]);
 #pragma omp barrier
-    // Then chunk by chunk, each chunk's own bonds and then its spheres: a sphere's bonds with a
-    // lower end i were computed with an earlier chunk (or above), those with i = the sphere with
-    // this one, and the bonds still to come read only stresses of later spheres.
+    // Then chunk by chunk, each chunk's own bonds not yet done and then its spheres: a sphere's
+    // bonds with a lower end i were computed with an earlier chunk (or above), those with i =
+    // the sphere with this one, and the bonds still to come read only stresses of later spheres.
     for (long first = begin; first < end; first += sphere_chunk) {
       const long last = std::min(end, first + sphere_chunk);
-      if (const long from = std::max(first, early); from < last)
-        kernel.bond_range(model, state, dt, store_bond_forces, own[from], own[last], 0, int(end));
+      if (const long from = std::max(first, early), to = std::min(last, reaching); from < to)
+        kernel.bond_range(model, state, dt, store_bond_forces, own[from], own[to]);
       kernel.sphere_range(model, state, first, last);
     }
   }

@@ -19,9 +19,9 @@ struct BondList;
 struct BondKernel {
   // Scratch sized for the evaluation; the displacement gradients (strain source).
   void (*prepare)(const UcsModel&, DemState&) = nullptr;
-  // The bonds b in [first, last) whose end j is in [j_begin, j_end): their forces.
+  // The bonds b in [first, last): their forces.
   void (*bond_range)(const UcsModel&, DemState&, double dt, bool store_bond_forces, long first,
-                     long last, int j_begin, int j_end) = nullptr;
+                     long last) = nullptr;
   // The spheres [first, last), once all their bonds are done: net forces, moments, stresses.
   void (*sphere_range)(const UcsModel&, DemState&, long first, long last) = nullptr;
   // The component of each kind, by its scene name (recorded in summary.json).

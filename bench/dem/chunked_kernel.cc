@@ -205,10 +205,19 @@ void sphere_range(const UcsModel& model, DemState& state, long first, long last)
   }
 }
 
+// The kernel's entry points as they were frozen (dem/bond_kernel.h's BondKernel has since lost
+// the bond pass's range of ends j).
+struct ChunkedKernel {
+  void (*prepare)(const UcsModel&, DemState&) = nullptr;
+  void (*bond_range)(const UcsModel&, DemState&, double dt, bool store_bond_forces, long first,
+                     long last, int j_begin, int j_end) = nullptr;
+  void (*sphere_range)(const UcsModel&, DemState&, long first, long last) = nullptr;
+};
+
 }  // namespace
 
 void run(const UcsModel& model, DemState& state, double dt, bool store_bond_forces) {
-  BondKernel kernel;
+  ChunkedKernel kernel;
   const bool improved = model.options.law.poisson_term;
   kernel.prepare = &prepare<StressShear, NoRotation, NoDashpot>;
   kernel.bond_range =
