@@ -648,7 +648,7 @@ void run_bond_kernel(const UcsModel& model, DemState& state, double dt, bool sto
     // reaching ones alone left this pass and the chunk's later one with part-filled blocks.
     const long reaching = parts.reaching_begin(thread);
     kernel.bond_range(model, state, dt, store_bond_forces, own[reaching], own[end]);
-    // Until every thread has done that, the others compute their first chunks' inner bonds, as
+    // Until every thread has done that, the others compute the bonds of their first spheres, as
     // many as the thread with the most reaching bonds has more than this one: the last thread
     // has none, and would otherwise wait a plane of bonds at the barrier. They read only this
     // thread's spheres, which nobody updates before the barrier, so the bits are the same.
