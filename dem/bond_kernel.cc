@@ -159,7 +159,6 @@ struct BlockLanes {
   alignas(64) std::uint64_t extra[bond_block];  // all bits set: the law's extra terms apply
   const std::array<double, 9>* gradient_i[bond_block];
   const std::array<double, 9>* gradient_j[bond_block];
-  bool active[bond_block];  // the bond's end j is in range
   // The bonds' current normals and lengths (lane_axes), and the forces lane_force leaves for
   // the bond's stored forces.
   LaneVec3 n;
@@ -168,15 +167,13 @@ struct BlockLanes {
   alignas(64) double normal_force[bond_block];
 };
 
-// Lane k takes bond b: its two spheres' state. An idle lane (a bond out of range, or none past
-// a short block's end) reads nothing (a sphere out of range may be being finished by another
-// thread): it gets a unit bond between spheres at rest, without stress, whose results are not
-// used.
+// Lane k takes bond b: its two spheres' state. An idle lane (none past a short block's end)
+// reads nothing: it gets a unit bond between spheres at rest, without stress, whose results are
+// not used.
 template <class Normal, class Tangential, class Extra, class Rotation>
 [[gnu::always_inline]] inline void gather_lane(const UcsModel& model, const DemState& state,
                                                BlockLanes& lanes, long k, long b, bool active) {
   static const std::array<double, 9> no_gradient{};
-  lanes.active[k] = active;
   if (!active) {
     set_lane(lanes.d, k, {1.0, 0.0, 0.0});
     set_lane(lanes.dv, k, {});
@@ -320,27 +317,22 @@ template <class Normal, class Tangential, class Extra, class Rotation, class Das
     const BondRecord* __restrict records = model.bond_records.data() + first;
     Vec3* __restrict shear = state.shear_displacement.data() + first;
     DemState::BondResult* __restrict results = state.bond_result.data() + first;
-    bool all = true;
-    for (long k = 0; k < bond_block; ++k) {  // a short block's last lanes are idle
-      const bool active = k < count;
-      gather_lane<Normal, Tangential, Extra, Rotation>(model, state, lanes, k, first + k, active);
-      all = all && active;
-    }
+    for (long k = 0; k < bond_block; ++k)  // a short block's last lanes are idle
+      gather_lane<Normal, Tangential, Extra, Rotation>(model, state, lanes, k, first + k,
+                                                       k < count);
     lane_axes(lanes);
-    if (all) {
+    if (count == bond_block) {
       for (long k = 0; k < bond_block; ++k)
         lane_force<Normal, Tangential, Extra, Rotation>(lanes, k, records[k], shear[k], results[k],
                                                         nu, G, dt);
     } else {
       for (long k = 0; k < count; ++k)
-        if (lanes.active[k])
-          lane_force<Normal, Tangential, Extra, Rotation>(lanes, k, records[k], shear[k],
-                                                          results[k], nu, G, dt);
+        lane_force<Normal, Tangential, Extra, Rotation>(lanes, k, records[k], shear[k], results[k],
+                                                        nu, G, dt);
     }
     if (finish)
       for (long k = 0; k < count; ++k)
-        if (lanes.active[k])
-          finish_bond<Rotation, Dashpot>(model, state, lanes, k, first + k, dt, store);
+        finish_bond<Rotation, Dashpot>(model, state, lanes, k, first + k, dt, store);
   }
 }
 
